@@ -1,0 +1,213 @@
+//! The native evaluator: scores an agent on the fixed validation or test episodes (or a given or
+//! freshly sampled set) and prints the paper's table.
+
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use spatial_nav::agents::{episode_seed, run_episode, Agent, OracleAgent, RandomAgent};
+use spatial_nav::episodes::{fixed_set, generate_set, scene_episodes, Episode, EpisodeSet};
+use spatial_nav::metrics::{Outcome, Report};
+use spatial_nav::rng::Rng;
+use spatial_nav::scene::{SceneId, Split};
+use spatial_nav::topdown::scene_sheet;
+use spatial_nav::world::World;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+#[derive(Parser, Debug)]
+#[command(about = "Evaluate an agent on spatial-nav's episodes and print Success/SPL (SPEC §3)")]
+struct Args {
+    /// Agent to evaluate: random (uniform over the 6 actions) or oracle (shortest path, then Done).
+    #[arg(long, default_value = "random")]
+    agent: String,
+    /// Split whose fixed episodes (or scenes, with --sample) are used: val or test.
+    #[arg(long, default_value = "test")]
+    split: String,
+    /// Evaluate the episodes of this file instead of the committed set.
+    #[arg(long, value_name = "FILE")]
+    episodes: Option<PathBuf>,
+    /// Draw N fresh episodes over the split's scenes instead of the committed set.
+    #[arg(long, value_name = "N")]
+    sample: Option<usize>,
+    /// Seed for --sample and for the random agent's action streams.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Write the report as JSON to this path.
+    #[arg(long, value_name = "PATH")]
+    json: Option<PathBuf>,
+    /// Write one JSON line per episode (episode, actions, P, L, success) to this path.
+    #[arg(long, value_name = "PATH")]
+    trace: Option<PathBuf>,
+    /// Render the top-down map and a strip of egocentric frames of ROOM:INDEX (e.g. kitchen:26).
+    #[arg(long, value_name = "ROOM:INDEX")]
+    render_scene: Option<String>,
+    /// Output PNG for --render-scene.
+    #[arg(long, value_name = "PNG", default_value = "scene.png")]
+    out: PathBuf,
+    /// Regenerate the committed validation and test episode files into this folder and exit.
+    #[arg(long, value_name = "DIR")]
+    write_episodes: Option<PathBuf>,
+}
+
+fn main() {
+    if let Err(e) = run(Args::parse()) {
+        eprintln!("error: {e}");
+        std::process::exit(2);
+    }
+}
+
+fn progress(len: usize, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{msg:>14} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}",
+        )
+        .unwrap()
+        .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// Generates the worlds (scene + pose graph + visibility) of the given scenes, in parallel.
+fn build_worlds(ids: &[SceneId]) -> BTreeMap<SceneId, Arc<World>> {
+    let bar = progress(ids.len(), "scenes");
+    let worlds: Vec<(SceneId, Arc<World>)> = ids
+        .par_iter()
+        .map(|&id| {
+            let w = Arc::new(World::generate(id));
+            bar.inc(1);
+            (id, w)
+        })
+        .collect();
+    bar.finish_and_clear();
+    worlds.into_iter().collect()
+}
+
+fn make_agent(name: &str) -> Result<Box<dyn Agent + Send>, String> {
+    match name {
+        "random" => Ok(Box::new(RandomAgent::new())),
+        "oracle" => Ok(Box::new(OracleAgent::default())),
+        other => Err(format!(
+            "unknown agent '{other}' (expected random or oracle)"
+        )),
+    }
+}
+
+fn run(args: Args) -> Result<(), String> {
+    if let Some(scene) = &args.render_scene {
+        let id = SceneId::parse(scene)?;
+        let world = World::generate(id);
+        std::fs::write(&args.out, scene_sheet(&world).to_png())
+            .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
+        println!(
+            "wrote {} ({id}: {:.2} x {:.2} m, {} start cells)",
+            args.out.display(),
+            world.scene.width,
+            world.scene.depth,
+            world.start_cells().len()
+        );
+        return Ok(());
+    }
+    if let Some(dir) = &args.write_episodes {
+        for split in [Split::Val, Split::Test] {
+            let ids = SceneId::all_in(split);
+            let worlds = build_worlds(&ids);
+            let list: Vec<Arc<World>> = worlds.values().cloned().collect();
+            let set = generate_set(split, &list);
+            let path = dir.join(format!("episodes_{}.json", split.name()));
+            std::fs::write(&path, set.to_json())
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            println!("wrote {} ({} episodes)", path.display(), set.episodes.len());
+        }
+        return Ok(());
+    }
+    make_agent(&args.agent)?;
+    let split = Split::parse(&args.split)?;
+    let set: EpisodeSet = if let Some(path) = &args.episodes {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        EpisodeSet::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?
+    } else if let Some(n) = args.sample {
+        if split == Split::Train {
+            return Err(
+                "--sample draws over val or test scenes; training scenes are for training".into(),
+            );
+        }
+        let ids = SceneId::all_in(split);
+        let worlds = build_worlds(&ids);
+        let mut rng = Rng::derived(args.seed, &[0x5a3]);
+        let mut episodes = Vec::with_capacity(n);
+        for _ in 0..n {
+            let id = ids[rng.below(ids.len())];
+            episodes.extend(scene_episodes(&worlds[&id], rng.next_u64(), 1));
+        }
+        EpisodeSet {
+            split,
+            seed: args.seed,
+            episodes,
+        }
+    } else {
+        fixed_set(split)?
+    };
+    let worlds = build_worlds(&set.scenes());
+    if args.episodes.is_some() {
+        let mut lookup = |id: SceneId| worlds[&id].clone();
+        set.verify(&mut lookup)?;
+    }
+    let bar = progress(set.episodes.len(), "episodes");
+    let indexed: Vec<(usize, &Episode)> = set.episodes.iter().enumerate().collect();
+    let results: Vec<Result<(Outcome, Vec<spatial_nav::rules::Action>), String>> = indexed
+        .par_iter()
+        .map_init(
+            || make_agent(&args.agent).expect("checked above"),
+            |agent, &(i, ep)| {
+                let r = run_episode(
+                    &worlds[&ep.scene],
+                    agent.as_mut(),
+                    ep,
+                    episode_seed(args.seed, i),
+                );
+                bar.inc(1);
+                r
+            },
+        )
+        .collect();
+    bar.finish_and_clear();
+    let results: Vec<(Outcome, Vec<spatial_nav::rules::Action>)> =
+        results.into_iter().collect::<Result<_, _>>()?;
+    let outcomes: Vec<Outcome> = results.iter().map(|(o, _)| o.clone()).collect();
+    let label = match (&args.episodes, args.sample) {
+        (Some(p), _) => p.display().to_string(),
+        (None, Some(n)) => format!("{} (sample of {n}, seed {})", split.name(), args.seed),
+        _ => split.name().to_string(),
+    };
+    let report = Report::new(&args.agent, &label, &outcomes);
+    print!("{}", report.to_markdown());
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report).expect("report serialises");
+        std::fs::write(path, text + "\n")
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    }
+    if let Some(path) = &args.trace {
+        let mut f = std::io::BufWriter::new(
+            std::fs::File::create(path)
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?,
+        );
+        for (i, ((o, actions), ep)) in results.iter().zip(&set.episodes).enumerate() {
+            let line = serde_json::json!({
+                "episode": i,
+                "scene": ep.scene.to_string(),
+                "target": ep.target.name(),
+                "actions": actions.iter().map(|a| a.name()).collect::<Vec<_>>(),
+                "P": o.taken,
+                "L": o.optimal,
+                "success": o.success,
+            });
+            writeln!(f, "{line}").map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}

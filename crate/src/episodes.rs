@@ -1,0 +1,388 @@
+//! Episodes: the fixed validation and test sets (SPEC §3), their file format and loader, and the
+//! training sampler.
+
+use crate::catalog::{ObjectClass, RoomType};
+use crate::generate::GENERATOR_VERSION;
+use crate::rng::Rng;
+use crate::rules::Pose;
+use crate::scene::{SceneId, Split};
+use crate::world::World;
+use serde::{Deserialize, Serialize};
+
+/// Episodes per scene in the fixed sets: 50 × 5 scenes = 250 per room type.
+pub const EPISODES_PER_SCENE: usize = 50;
+/// Seeds of the committed sets; changing one changes the benchmark.
+pub const VAL_SEED: u64 = 2021_0021;
+pub const TEST_SEED: u64 = 2021_0026;
+pub const FORMAT: &str = "spatial-nav-episodes";
+pub const FORMAT_VERSION: u32 = 1;
+
+/// One navigation task: scene, start pose (horizon 0), target class and its optimal length L.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Episode {
+    pub scene: SceneId,
+    pub start: Pose,
+    pub target: ObjectClass,
+    /// SAVN's optimal length: fewest actions, the final Done included.
+    pub optimal: u32,
+}
+
+/// On-disk record: compact and readable (`{"scene":"kitchen:26","col":..}`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EpisodeRecord {
+    scene: String,
+    col: i32,
+    row: i32,
+    /// Degrees, multiples of 45.
+    rotation: u32,
+    target: String,
+    #[serde(rename = "L")]
+    optimal: u32,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EpisodeFileRecord {
+    format: String,
+    format_version: u32,
+    generator_version: u32,
+    split: String,
+    seed: u64,
+    episodes: Vec<EpisodeRecord>,
+}
+
+/// A named, versioned list of episodes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeSet {
+    pub split: Split,
+    pub seed: u64,
+    pub episodes: Vec<Episode>,
+}
+
+impl EpisodeSet {
+    pub fn to_json(&self) -> String {
+        let rec = EpisodeFileRecord {
+            format: FORMAT.into(),
+            format_version: FORMAT_VERSION,
+            generator_version: GENERATOR_VERSION,
+            split: self.split.name().into(),
+            seed: self.seed,
+            episodes: self
+                .episodes
+                .iter()
+                .map(|e| EpisodeRecord {
+                    scene: e.scene.to_string(),
+                    col: e.start.col,
+                    row: e.start.row,
+                    rotation: e.start.rotation_degrees(),
+                    target: e.target.name().into(),
+                    optimal: e.optimal,
+                })
+                .collect(),
+        };
+        // One episode per line keeps diffs of the committed files readable.
+        let mut out = String::new();
+        out.push_str(&format!(
+            "{{\"format\":\"{}\",\"format_version\":{},\"generator_version\":{},\"split\":\"{}\",\"seed\":{},\"episodes\":[\n",
+            rec.format, rec.format_version, rec.generator_version, rec.split, rec.seed
+        ));
+        for (i, e) in rec.episodes.iter().enumerate() {
+            out.push_str(&serde_json::to_string(e).expect("episode serialises"));
+            out.push_str(if i + 1 < rec.episodes.len() {
+                ",\n"
+            } else {
+                "\n"
+            });
+        }
+        out.push_str("]}\n");
+        out
+    }
+
+    /// Parses and validates an episode file; every error names the problem and, where there is
+    /// one, the episode.
+    pub fn from_json(text: &str) -> Result<EpisodeSet, String> {
+        let rec: EpisodeFileRecord =
+            serde_json::from_str(text).map_err(|e| format!("malformed episode file: {e}"))?;
+        if rec.format != FORMAT {
+            return Err(format!(
+                "not an episode file: format is '{}', expected '{FORMAT}'",
+                rec.format
+            ));
+        }
+        if rec.format_version != FORMAT_VERSION {
+            return Err(format!(
+                "episode file format version {} is not supported (expected {FORMAT_VERSION})",
+                rec.format_version
+            ));
+        }
+        if rec.generator_version != GENERATOR_VERSION {
+            return Err(format!(
+                "episode file was made for scene generator version {}, but this build generates version {GENERATOR_VERSION}; regenerate it with `cargo run --release --bin eval -- --write-episodes`",
+                rec.generator_version
+            ));
+        }
+        let split = Split::parse(&rec.split)?;
+        let mut episodes = Vec::with_capacity(rec.episodes.len());
+        for (i, e) in rec.episodes.iter().enumerate() {
+            let bad = |what: String| format!("episode {i}: {what}");
+            let scene = SceneId::parse(&e.scene).map_err(bad)?;
+            let target = ObjectClass::from_name(&e.target)
+                .ok_or_else(|| bad(format!("unknown target class '{}'", e.target)))?;
+            if !scene.room.targets().contains(&target) {
+                return Err(bad(format!(
+                    "{} is not a target in {}",
+                    e.target,
+                    scene.room.name()
+                )));
+            }
+            if e.rotation % 45 != 0 || e.rotation >= 360 {
+                return Err(bad(format!(
+                    "rotation {} is not a multiple of 45 below 360",
+                    e.rotation
+                )));
+            }
+            if e.optimal == 0 {
+                return Err(bad("L must be at least 1 (the final Done)".into()));
+            }
+            episodes.push(Episode {
+                scene,
+                start: Pose {
+                    col: e.col,
+                    row: e.row,
+                    heading: (e.rotation / 45) as u8,
+                    horizon: 0,
+                },
+                target,
+                optimal: e.optimal,
+            });
+        }
+        Ok(EpisodeSet {
+            split,
+            seed: rec.seed,
+            episodes,
+        })
+    }
+
+    /// Checks every episode against its scene: the start is a start cell and L matches BFS.
+    pub fn verify(
+        &self,
+        world_of: &mut dyn FnMut(SceneId) -> std::sync::Arc<World>,
+    ) -> Result<(), String> {
+        for (i, e) in self.episodes.iter().enumerate() {
+            let w = world_of(e.scene);
+            if !w.is_start_cell(e.start.col, e.start.row) {
+                return Err(format!(
+                    "episode {i}: start ({}, {}) is not a navigable start cell of {}",
+                    e.start.col, e.start.row, e.scene
+                ));
+            }
+            let l = w.optimal_length(e.start, e.target);
+            if l != Some(e.optimal) {
+                return Err(format!(
+                    "episode {i}: L is {} in the file but {:?} by BFS in {}",
+                    e.optimal, l, e.scene
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn scenes(&self) -> Vec<SceneId> {
+        let mut v: Vec<SceneId> = self.episodes.iter().map(|e| e.scene).collect();
+        v.sort();
+        v.dedup();
+        v
+    }
+}
+
+/// Draws one episode in `world`: start cell uniform over start cells, heading uniform,
+/// horizon 0, target uniform over the room's classes. `distances` caches BFS per target.
+pub fn sample_episode(
+    world: &World,
+    rng: &mut Rng,
+    distances: &mut Vec<Option<Vec<u32>>>,
+) -> Episode {
+    let room = world.scene.id.room;
+    let cells = world.start_cells();
+    let targets = room.targets();
+    if distances.len() != targets.len() {
+        *distances = vec![None; targets.len()];
+    }
+    loop {
+        let (col, row) = cells[rng.below(cells.len())];
+        let heading = rng.below(8) as u8;
+        let ti = rng.below(targets.len());
+        let start = Pose {
+            col,
+            row,
+            heading,
+            horizon: 0,
+        };
+        let dist = distances[ti].get_or_insert_with(|| world.distances_to(targets[ti]));
+        let d = dist[world.state(start).expect("start cells are navigable") as usize];
+        if d != u32::MAX {
+            return Episode {
+                scene: world.scene.id,
+                start,
+                target: targets[ti],
+                optimal: crate::rules::optimal_length(d),
+            };
+        }
+    }
+}
+
+/// The fixed episodes of one scene of a split: 50, from a stream keyed by (seed, room, index).
+pub fn scene_episodes(world: &World, seed: u64, count: usize) -> Vec<Episode> {
+    let id = world.scene.id;
+    let mut rng = Rng::derived(seed, &[id.room.index() as u64, id.index as u64]);
+    let mut cache = Vec::new();
+    (0..count)
+        .map(|_| sample_episode(world, &mut rng, &mut cache))
+        .collect()
+}
+
+/// Generates a split's fixed set (val or test) from the worlds of its scenes, in scene order.
+pub fn generate_set(split: Split, worlds: &[std::sync::Arc<World>]) -> EpisodeSet {
+    let seed = match split {
+        Split::Val => VAL_SEED,
+        Split::Test => TEST_SEED,
+        Split::Train => 0,
+    };
+    let mut episodes = Vec::new();
+    for id in SceneId::all_in(split) {
+        let w = worlds
+            .iter()
+            .find(|w| w.scene.id == id)
+            .expect("a world for every scene of the split");
+        episodes.extend(scene_episodes(w, seed, EPISODES_PER_SCENE));
+    }
+    EpisodeSet {
+        split,
+        seed,
+        episodes,
+    }
+}
+
+/// The committed sets, compiled in so the browser has them too.
+pub const VAL_JSON: &str = include_str!("../data/episodes_val.json");
+pub const TEST_JSON: &str = include_str!("../data/episodes_test.json");
+
+/// The committed fixed set of `split` (val or test).
+pub fn fixed_set(split: Split) -> Result<EpisodeSet, String> {
+    match split {
+        Split::Val => EpisodeSet::from_json(VAL_JSON),
+        Split::Test => EpisodeSet::from_json(TEST_JSON),
+        Split::Train => Err(
+            "there is no fixed training set: training samples episodes (see TrainingSampler)"
+                .into(),
+        ),
+    }
+}
+
+/// Samples training episodes over the training scenes of all four room types.
+pub struct TrainingSampler {
+    rng: Rng,
+    worlds: Vec<std::sync::Arc<World>>,
+    caches: Vec<Vec<Option<Vec<u32>>>>,
+}
+
+impl TrainingSampler {
+    pub fn new(worlds: Vec<std::sync::Arc<World>>, seed: u64) -> TrainingSampler {
+        assert!(
+            !worlds.is_empty(),
+            "the training sampler needs at least one scene"
+        );
+        let n = worlds.len();
+        TrainingSampler {
+            rng: Rng::derived(seed, &[0x7a1]),
+            worlds,
+            caches: vec![Vec::new(); n],
+        }
+    }
+
+    /// A room type uniformly, then a scene of it uniformly, then an episode in it.
+    pub fn sample(&mut self) -> (std::sync::Arc<World>, Episode) {
+        let rooms: Vec<RoomType> = {
+            let mut r: Vec<RoomType> = self.worlds.iter().map(|w| w.scene.id.room).collect();
+            r.sort();
+            r.dedup();
+            r
+        };
+        let room = rooms[self.rng.below(rooms.len())];
+        let of_room: Vec<usize> = (0..self.worlds.len())
+            .filter(|&i| self.worlds[i].scene.id.room == room)
+            .collect();
+        let i = of_room[self.rng.below(of_room.len())];
+        let ep = sample_episode(&self.worlds[i], &mut self.rng, &mut self.caches[i]);
+        (self.worlds[i].clone(), ep)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn committed_sets_load_and_have_250_per_room() {
+        for split in [Split::Val, Split::Test] {
+            let set = fixed_set(split).unwrap();
+            assert_eq!(set.split, split);
+            assert_eq!(set.episodes.len(), 1000);
+            for room in RoomType::ALL {
+                let n = set.episodes.iter().filter(|e| e.scene.room == room).count();
+                assert_eq!(n, 250, "{split:?} {room:?}");
+            }
+            assert!(set
+                .episodes
+                .iter()
+                .all(|e| e.scene.split() == split && e.start.horizon == 0));
+        }
+    }
+
+    #[test]
+    fn round_trip() {
+        let set = fixed_set(Split::Test).unwrap();
+        assert_eq!(EpisodeSet::from_json(&set.to_json()).unwrap(), set);
+    }
+
+    #[test]
+    fn loader_rejects_bad_files_with_named_problems() {
+        let good = fixed_set(Split::Test).unwrap().to_json();
+        let cases = [
+            (
+                good.replace("\"generator_version\":1", "\"generator_version\":999"),
+                "generator version 999",
+            ),
+            (
+                good.replace("\"format_version\":1", "\"format_version\":7"),
+                "format version 7",
+            ),
+            (
+                good.replacen("\"target\":\"", "\"target\":\"Zebra", 1),
+                "unknown target class",
+            ),
+            (
+                good.replacen("\"rotation\":", "\"rotation\":1", 1),
+                "rotation",
+            ),
+            (good[..good.len() / 2].to_string(), "malformed"),
+            ("{\"hello\":1}".to_string(), "malformed"),
+            (
+                good.replace(FORMAT, "something-else"),
+                "not an episode file",
+            ),
+        ];
+        for (text, needle) in cases {
+            let err = EpisodeSet::from_json(&text).unwrap_err();
+            assert!(err.contains(needle), "expected '{needle}' in: {err}");
+        }
+        // A target from another room type.
+        let other = good.replacen("\"target\":\"Toaster\"", "\"target\":\"Pillow\"", 1);
+        if other != good {
+            assert!(EpisodeSet::from_json(&other)
+                .unwrap_err()
+                .contains("not a target in"));
+        }
+    }
+}

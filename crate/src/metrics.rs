@@ -1,0 +1,150 @@
+//! The paper's metrics (SPEC §3): Success, SPL, and both over episodes with L ≥ 5, overall and
+//! per room type, in percent with episode counts; Markdown and JSON output.
+
+use crate::catalog::RoomType;
+use crate::rules::spl;
+use crate::scene::SceneId;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The long-episode threshold of the paper's second pair of columns.
+pub const LONG_EPISODE_L: u32 = 5;
+
+/// What one evaluated episode came to.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Outcome {
+    pub scene: SceneId,
+    pub optimal: u32,
+    pub taken: u32,
+    pub success: bool,
+}
+
+/// Percentages over a group of episodes.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub episodes: usize,
+    pub success: f64,
+    pub spl: f64,
+    pub success_l5: f64,
+    pub spl_l5: f64,
+    pub episodes_l5: usize,
+}
+
+impl Summary {
+    pub fn of(outcomes: &[&Outcome]) -> Summary {
+        let mean = |v: &[f64]| {
+            if v.is_empty() {
+                0.0
+            } else {
+                100.0 * v.iter().sum::<f64>() / v.len() as f64
+            }
+        };
+        let s: Vec<f64> = outcomes.iter().map(|o| o.success as u8 as f64).collect();
+        let p: Vec<f64> = outcomes
+            .iter()
+            .map(|o| spl(o.success, o.optimal, o.taken))
+            .collect();
+        let long: Vec<usize> = (0..outcomes.len())
+            .filter(|&i| outcomes[i].optimal >= LONG_EPISODE_L)
+            .collect();
+        let sl: Vec<f64> = long.iter().map(|&i| s[i]).collect();
+        let pl: Vec<f64> = long.iter().map(|&i| p[i]).collect();
+        Summary {
+            episodes: outcomes.len(),
+            success: mean(&s),
+            spl: mean(&p),
+            success_l5: mean(&sl),
+            spl_l5: mean(&pl),
+            episodes_l5: long.len(),
+        }
+    }
+}
+
+/// The evaluator's table: overall and per room type.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub agent: String,
+    pub split: String,
+    pub episodes: usize,
+    pub overall: Summary,
+    pub by_room: BTreeMap<String, Summary>,
+}
+
+impl Report {
+    pub fn new(agent: &str, split: &str, outcomes: &[Outcome]) -> Report {
+        let all: Vec<&Outcome> = outcomes.iter().collect();
+        let mut by_room = BTreeMap::new();
+        for room in RoomType::ALL {
+            let of: Vec<&Outcome> = outcomes.iter().filter(|o| o.scene.room == room).collect();
+            by_room.insert(room.name().to_string(), Summary::of(&of));
+        }
+        Report {
+            agent: agent.into(),
+            split: split.into(),
+            episodes: outcomes.len(),
+            overall: Summary::of(&all),
+            by_room,
+        }
+    }
+
+    /// The paper's columns, overall first then per room type.
+    pub fn to_markdown(&self) -> String {
+        let mut out = format!(
+            "### {} on {} ({} episodes)\n\n",
+            self.agent, self.split, self.episodes
+        );
+        out.push_str("| scope | episodes | SPL | Success | SPL L≥5 | Success L≥5 | episodes L≥5 |\n|---|---:|---:|---:|---:|---:|---:|\n");
+        let row = |name: &str, s: &Summary| {
+            format!(
+                "| {name} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} |\n",
+                s.episodes, s.spl, s.success, s.spl_l5, s.success_l5, s.episodes_l5
+            )
+        };
+        out.push_str(&row("**overall**", &self.overall));
+        for room in RoomType::ALL {
+            if let Some(s) = self.by_room.get(room.name()) {
+                out.push_str(&row(room.title(), s));
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn o(room: RoomType, optimal: u32, taken: u32, success: bool) -> Outcome {
+        Outcome {
+            scene: SceneId::new(room, 26).unwrap(),
+            optimal,
+            taken,
+            success,
+        }
+    }
+
+    #[test]
+    fn summary_by_hand() {
+        let v = [
+            o(RoomType::Kitchen, 4, 8, true),
+            o(RoomType::Kitchen, 6, 6, true),
+            o(RoomType::Bedroom, 10, 3, false),
+            o(RoomType::Bedroom, 2, 2, false),
+        ];
+        let r = Report::new("x", "test", &v);
+        assert_eq!(r.overall.episodes, 4);
+        assert!((r.overall.success - 50.0).abs() < 1e-9);
+        assert!((r.overall.spl - 100.0 * (0.5 + 1.0) / 4.0).abs() < 1e-9);
+        assert_eq!(r.overall.episodes_l5, 2);
+        assert!((r.overall.success_l5 - 50.0).abs() < 1e-9);
+        assert!((r.overall.spl_l5 - 50.0).abs() < 1e-9);
+        assert_eq!(r.by_room["kitchen"].success, 100.0);
+        assert_eq!(r.by_room["bedroom"].success, 0.0);
+        assert_eq!(r.by_room["bathroom"].episodes, 0);
+        let md = r.to_markdown();
+        assert!(
+            md.contains("| **overall** | 4 | 37.50 | 50.00 | 50.00 | 50.00 | 2 |"),
+            "{md}"
+        );
+    }
+}
