@@ -119,3 +119,64 @@ pub fn run_episode(
         obs = step.observation;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episodes::fixed_set;
+    use crate::metrics::Report;
+    use crate::scene::Split;
+
+    fn evaluate(agent: &mut dyn Agent) -> Report {
+        let set = fixed_set(Split::Test).unwrap();
+        let worlds = crate::testutil::worlds(Split::Test);
+        let outcomes: Vec<Outcome> = set
+            .episodes
+            .iter()
+            .enumerate()
+            .map(|(i, ep)| {
+                let w = worlds.iter().find(|w| w.scene.id == ep.scene).unwrap();
+                run_episode(w, agent, ep, episode_seed(0, i)).unwrap().0
+            })
+            .collect();
+        Report::new(&agent.name(), "test", &outcomes)
+    }
+
+    #[test]
+    fn oracle_is_perfect_on_the_whole_test_set() {
+        let r = evaluate(&mut OracleAgent::default());
+        assert_eq!(r.episodes, 1000);
+        assert_eq!(r.overall.success, 100.0);
+        assert_eq!(r.overall.spl, 100.0);
+        assert_eq!(r.overall.spl_l5, 100.0);
+    }
+
+    #[test]
+    fn random_is_far_below() {
+        let r = evaluate(&mut RandomAgent::new());
+        assert!(r.overall.success < 10.0, "{}", r.overall.success);
+        assert!(r.overall.spl < 5.0, "{}", r.overall.spl);
+        // ...but not zero: short episodes are sometimes solved by chance.
+        assert!(r.overall.success > 0.0);
+    }
+
+    #[test]
+    fn random_streams_are_per_episode_and_reproducible() {
+        let set = fixed_set(Split::Test).unwrap();
+        let w = crate::testutil::worlds(Split::Test)
+            .iter()
+            .find(|w| w.scene.id == set.episodes[0].scene)
+            .unwrap();
+        let a = run_episode(w, &mut RandomAgent::new(), &set.episodes[0], 42)
+            .unwrap()
+            .1;
+        let b = run_episode(w, &mut RandomAgent::new(), &set.episodes[0], 42)
+            .unwrap()
+            .1;
+        let c = run_episode(w, &mut RandomAgent::new(), &set.episodes[0], 43)
+            .unwrap()
+            .1;
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+    }
+}

@@ -185,3 +185,79 @@ impl Env {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episodes::fixed_set;
+    use crate::scene::Split;
+
+    fn first_episode() -> (Arc<World>, Episode) {
+        let set = fixed_set(Split::Test).unwrap();
+        let ep = set.episodes[0].clone();
+        let w = crate::testutil::worlds(Split::Test)
+            .iter()
+            .find(|w| w.scene.id == ep.scene)
+            .unwrap()
+            .clone();
+        (w, ep)
+    }
+
+    #[test]
+    fn gym_cycle_with_frames_caps_and_errors() {
+        let (w, ep) = first_episode();
+        let mut env = Env::new(
+            w.clone(),
+            EnvConfig {
+                frame_size: 64,
+                training: true,
+            },
+        );
+        assert!(env
+            .step(Action::LookDown)
+            .unwrap_err()
+            .contains("before reset"));
+        let obs = env.reset(&ep).unwrap();
+        assert_eq!(obs.rgb.len(), 64 * 64 * 3);
+        assert_eq!(obs.target, ep.target);
+        // Rotating in place never ends the episode until the 30-step training cap truncates it.
+        for k in 1..=30 {
+            let s = env.step(Action::RotateRight).unwrap();
+            assert_eq!(s.info.steps, k);
+            assert_eq!(s.reward, -0.01);
+            assert!(!s.terminated);
+            assert_eq!(s.truncated, k == 30);
+        }
+        assert!(env.step(Action::Done).unwrap_err().contains("ended"));
+        // Done ends at once; failing without the target in view.
+        env.reset(&ep).unwrap();
+        let visible = env.target_visible();
+        let s = env.step(Action::Done).unwrap();
+        assert!(s.terminated && s.info.success == visible);
+        // Episodes from another scene are refused.
+        let mut other = ep.clone();
+        other.scene.index = 27;
+        assert!(env
+            .reset(&other)
+            .unwrap_err()
+            .contains("this environment holds"));
+    }
+
+    #[test]
+    fn evaluation_caps_are_100_and_200() {
+        let (w, ep) = first_episode();
+        let env = Env::new(
+            w,
+            EnvConfig {
+                frame_size: 0,
+                training: false,
+            },
+        );
+        let expected = if ep.scene.room == crate::catalog::RoomType::LivingRoom {
+            200
+        } else {
+            100
+        };
+        assert_eq!(env.cap(), expected);
+    }
+}

@@ -118,7 +118,7 @@ impl EpisodeSet {
         }
         if rec.generator_version != GENERATOR_VERSION {
             return Err(format!(
-                "episode file was made for scene generator version {}, but this build generates version {GENERATOR_VERSION}; regenerate it with `cargo run --release --bin eval -- --write-episodes`",
+                "episode file was made for scene generator version {}, but this build generates version {GENERATOR_VERSION}; regenerate it with `cargo run --release --bin eval -- --write-data crate/data`",
                 rec.generator_version
             ));
         }
@@ -338,6 +338,54 @@ mod tests {
                 .iter()
                 .all(|e| e.scene.split() == split && e.start.horizon == 0));
         }
+    }
+
+    #[test]
+    fn committed_sets_equal_a_fresh_regeneration() {
+        for split in [Split::Val, Split::Test] {
+            let fresh = generate_set(split, crate::testutil::worlds(split));
+            let committed = fixed_set(split).unwrap();
+            assert_eq!(fresh, committed, "{split:?} set differs from regeneration");
+            assert_eq!(
+                fresh.to_json(),
+                if split == Split::Val {
+                    VAL_JSON
+                } else {
+                    TEST_JSON
+                }
+            );
+        }
+    }
+
+    #[test]
+    fn committed_sets_verify_against_bfs() {
+        let set = fixed_set(Split::Test).unwrap();
+        let worlds = crate::testutil::worlds(Split::Test);
+        let mut lookup = |id: SceneId| worlds.iter().find(|w| w.scene.id == id).unwrap().clone();
+        set.verify(&mut lookup).unwrap();
+        let mut bad = set.clone();
+        bad.episodes[3].optimal += 1;
+        assert!(bad
+            .verify(&mut lookup)
+            .unwrap_err()
+            .contains("episode 3: L is"));
+    }
+
+    #[test]
+    fn training_sampler_covers_rooms_and_only_training_scenes() {
+        let worlds: Vec<std::sync::Arc<World>> = [(RoomType::Kitchen, 1), (RoomType::Bathroom, 2)]
+            .iter()
+            .map(|&(room, index)| std::sync::Arc::new(World::generate(SceneId { room, index })))
+            .collect();
+        let mut sampler = TrainingSampler::new(worlds, 3);
+        let mut rooms = std::collections::BTreeSet::new();
+        for _ in 0..200 {
+            let (w, ep) = sampler.sample();
+            assert_eq!(w.scene.id, ep.scene);
+            assert_eq!(w.optimal_length(ep.start, ep.target), Some(ep.optimal));
+            rooms.insert(ep.scene.room);
+        }
+        assert_eq!(rooms.len(), 2);
     }
 
     #[test]

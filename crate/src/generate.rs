@@ -7,6 +7,9 @@
 //! `generate` may reject an attempt (something did not fit); `World::generate` retries with the
 //! next attempt number until the scene also passes the render-based reachability check.
 
+// Geometry builders take boxes as several coordinates; bundling them would not read better.
+#![allow(clippy::too_many_arguments)]
+
 use crate::catalog::{ObjectClass, RoomType};
 use crate::rng::Rng;
 use crate::scene::{faces, Instance, Part, Rect, Scene, SceneId, GRID, WALL_HEIGHT};
@@ -142,7 +145,6 @@ impl Builder {
     }
 
     /// World box from local fractions: `a` across the width, `b` from back (wall side) to front.
-    #[allow(clippy::too_many_arguments)]
     fn local(
         r: Rect,
         facing: Side,
@@ -223,7 +225,6 @@ impl Builder {
         });
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn lpart(
         &mut self,
         inst: u16,
@@ -955,7 +956,7 @@ impl Builder {
     /// A standing object on the floor (garbage can, box, plant) that blocks movement.
     fn floor_object(&mut self, class: ObjectClass, r: Rect) -> u16 {
         use ObjectClass::*;
-        let inst = match class {
+        match class {
             GarbageCan => {
                 let c = self.tint(
                     &[[60, 60, 65], [200, 200, 205], [40, 110, 60], [70, 90, 150]],
@@ -990,8 +991,7 @@ impl Builder {
                 self.scene.instances[inst as usize - 1].blocks = true;
                 inst
             }
-        };
-        inst
+        }
     }
 
     // ---------------------------------------------------------------- furniture
@@ -1829,19 +1829,20 @@ impl Builder {
         // Lamp on a nightstand; alarm clock on a nightstand or the dresser by the bed.
         let lamp_stand = stands[self.rng.below(stands.len())];
         self.small_on(lamp_stand, Lamp, None)?;
-        let clock_surfaces: Vec<usize> = if self.rng.chance(0.75) {
-            stands.clone()
-        } else {
-            self.surfaces_of(&[Dresser, Nightstand])
-        };
+        // The dresser only counts as "by the bed" when it stands within 1 m of it.
+        let bed_zone = br.grown(1.0);
+        let dressers_by_bed: Vec<usize> = self
+            .surfaces_of(&[Dresser])
+            .into_iter()
+            .filter(|&s| self.surfaces[s].area.overlaps(&bed_zone))
+            .collect();
+        let mut clock_surfaces = stands.clone();
+        if self.rng.chance(0.3) {
+            clock_surfaces.splice(0..0, dressers_by_bed);
+        }
         clock_surfaces
             .iter()
-            .find_map(|&s| self.small_on(s, AlarmClock, None))
-            .or_else(|| {
-                self.surfaces_of(&[Dresser, Nightstand, Desk])
-                    .into_iter()
-                    .find_map(|s| self.small_on(s, AlarmClock, None))
-            })?;
+            .find_map(|&s| self.small_on(s, AlarmClock, None))?;
         let book_surfaces = self.surfaces_of(&[Nightstand, Desk, Dresser]);
         let mut order = book_surfaces.clone();
         self.rng.shuffle(&mut order);
@@ -2062,9 +2063,7 @@ pub fn generate(id: SceneId, attempt: u32) -> Option<Scene> {
     }
     let mut scene = b.scene;
     for &t in id.room.targets() {
-        if scene.instances_of(t).next().is_none() {
-            return None;
-        }
+        scene.instances_of(t).next()?;
     }
     scene.compute_navigable();
     Some(scene)

@@ -33,9 +33,9 @@ impl Image {
     pub fn blend(&mut self, x: i64, y: i64, c: [u8; 3], a: f32) {
         if x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height {
             let i = (y as usize * self.width + x as usize) * 3;
-            for k in 0..3 {
-                let v = self.rgb[i + k] as f32 * (1.0 - a) + c[k] as f32 * a;
-                self.rgb[i + k] = v.round().clamp(0.0, 255.0) as u8;
+            for (px, &ck) in self.rgb[i..i + 3].iter_mut().zip(c.iter()) {
+                let v = *px as f32 * (1.0 - a) + ck as f32 * a;
+                *px = v.round().clamp(0.0, 255.0) as u8;
             }
         }
     }
@@ -256,6 +256,6 @@ mod tests {
         let mut im = Image::new(40, 10, [0, 0, 0]);
         let w = im.text(0, 0, "AB", 1, [255, 255, 255]);
         assert_eq!(w, 12);
-        assert!(im.rgb.iter().any(|&v| v == 255));
+        assert!(im.rgb.contains(&255));
     }
 }

@@ -6,6 +6,7 @@
 
 pub mod agents;
 pub mod catalog;
+pub mod checksum;
 pub mod env;
 pub mod episodes;
 pub mod generate;
@@ -16,4 +17,31 @@ pub mod rng;
 pub mod rules;
 pub mod scene;
 pub mod topdown;
+#[cfg(target_arch = "wasm32")]
+pub mod wasm_abi;
 pub mod world;
+
+/// Worlds shared by tests: built once per process, in parallel.
+#[cfg(test)]
+pub(crate) mod testutil {
+    use crate::scene::{SceneId, Split};
+    use crate::world::World;
+    use rayon::prelude::*;
+    use std::sync::{Arc, OnceLock};
+
+    pub fn worlds(split: Split) -> &'static [Arc<World>] {
+        static SETS: [OnceLock<Vec<Arc<World>>>; 3] =
+            [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+        let k = match split {
+            Split::Train => 0,
+            Split::Val => 1,
+            Split::Test => 2,
+        };
+        SETS[k].get_or_init(|| {
+            SceneId::all_in(split)
+                .par_iter()
+                .map(|&id| Arc::new(World::generate(id)))
+                .collect()
+        })
+    }
+}

@@ -70,7 +70,7 @@ impl Camera {
         }
     }
 
-    fn to_camera(&self, p: [f32; 3]) -> [f32; 3] {
+    fn view_coords(&self, p: [f32; 3]) -> [f32; 3] {
         let d = [p[0] - self.eye[0], p[1] - self.eye[1], p[2] - self.eye[2]];
         let dot = |v: [f32; 3]| d[0] * v[0] + d[1] * v[1] + d[2] * v[2];
         [dot(self.right), dot(self.up), dot(self.forward)]
@@ -159,7 +159,7 @@ pub fn render(scene: &Scene, cam: &Camera, size: usize, channels: Channels, out:
                 if i & 2 != 0 { mx[1] } else { mn[1] },
                 if i & 4 != 0 { mx[2] } else { mn[2] },
             ];
-            *c = cam.to_camera(p);
+            *c = cam.view_coords(p);
         }
         if outside_frustum(&cam_corners) {
             continue;
@@ -397,10 +397,10 @@ mod tests {
         let centre = 32 * 64 + 32;
         assert_eq!(f.instance[centre], id);
         assert!((f.depth[centre] - 2.0).abs() < 1e-4, "{}", f.depth[centre]);
-        // The box spans 0.2 m at 2 m: 0.1 rad half-width -> 3.2 px half-width at focal 32.
+        // The box's near face spans 0.2 m at 2 m: 0.05 half-width -> 1.6 px at focal 32.
         let row: Vec<u16> = f.instance[32 * 64..33 * 64].to_vec();
         let covered = row.iter().filter(|&&v| v == id).count();
-        assert!((6..=8).contains(&covered), "{covered}");
+        assert!((3..=4).contains(&covered), "{covered}");
         // Nothing behind the camera is drawn.
         let cam_back = Camera::new(2.0, 1.0, 4, 0);
         render(&s, &cam_back, 64, Channels::All, &mut f);
@@ -417,13 +417,14 @@ mod tests {
         render(&s, &cam, 64, Channels::Instances, &mut f);
         assert_eq!(f.instance[32 * 64 + 32], near);
         assert_eq!(f.instance[5 * 64 + 32], 0);
-        assert_eq!(f.instance[20 * 64 + 32], far);
+        // The far box spans rows 25.6..38.4, the near one 28.8..35.2.
+        assert_eq!(f.instance[27 * 64 + 32], far);
     }
 
     #[test]
     fn pitch_down_moves_things_up_in_the_frame() {
         let mut s = empty_scene();
-        let id = add_box(&mut s, [1.9, 0.0, 2.0], [2.1, 0.2, 2.2]);
+        let id = add_box(&mut s, [1.9, 0.0, 3.0], [2.1, 0.2, 3.2]);
         let mut f = Frame::new(64);
         render(&s, &Camera::new(2.0, 1.0, 0, 0), 64, Channels::All, &mut f);
         let rows_level: Vec<usize> = (0..64).filter(|r| f.instance[r * 64 + 32] == id).collect();

@@ -32,7 +32,7 @@ impl Rng {
     /// Uniform integer in `0..n` (n > 0), by Lemire's multiply-shift; bias below 2^-32 for our n.
     pub fn below(&mut self, n: usize) -> usize {
         debug_assert!(n > 0);
-        ((self.next_u64() >> 32) * n as u64 >> 32) as usize
+        (((self.next_u64() >> 32) * n as u64) >> 32) as usize
     }
 
     /// Uniform in [0, 1) with 24 bits, exact in f32 on every platform.

@@ -303,9 +303,9 @@ mod tests {
     fn no_corner_cutting() {
         // Going north-east from (2,3): (3,4) free target but (3,3)... block the east neighbour.
         let s = grid_scene(&[(3, 3)]);
-        assert_eq!(apply_action(&s, pose(2, 3, 1), Action::MoveAhead).1, false);
+        assert!(!apply_action(&s, pose(2, 3, 1), Action::MoveAhead).1);
         let s = grid_scene(&[(2, 4)]);
-        assert_eq!(apply_action(&s, pose(2, 3, 1), Action::MoveAhead).1, false);
+        assert!(!apply_action(&s, pose(2, 3, 1), Action::MoveAhead).1);
         let s = grid_scene(&[]);
         assert_eq!(
             apply_action(&s, pose(2, 3, 1), Action::MoveAhead),

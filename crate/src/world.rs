@@ -255,3 +255,261 @@ impl World {
         comp.iter().map(|&c| c == best).collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::catalog::{ObjectClass, RoomType};
+    use crate::rules::visible_instances;
+    use crate::scene::{faces, Instance, Part, Rect, Split};
+    use crate::testutil::worlds;
+    use proptest::prelude::*;
+    use std::collections::HashMap;
+    use std::sync::Arc;
+
+    /// A small room with blocked cells and one toaster standing on a pedestal.
+    fn small_world(
+        cols: usize,
+        rows: usize,
+        blocked: &[usize],
+        tx: f32,
+        tz: f32,
+        ty: f32,
+    ) -> World {
+        let (w, d) = (cols as f32 * 0.25, rows as f32 * 0.25);
+        let mut navigable = vec![true; cols * rows];
+        for &b in blocked {
+            navigable[b % (cols * rows)] = false;
+        }
+        let toaster = Rect::new(tx, tz, tx + 0.25, tz + 0.2);
+        let scene = Scene {
+            id: SceneId::new(RoomType::Kitchen, 1).unwrap(),
+            width: w,
+            depth: d,
+            cols,
+            rows,
+            instances: vec![
+                Instance {
+                    id: 1,
+                    class: ObjectClass::Toaster,
+                    footprint: toaster,
+                    blocks: false,
+                    colour: [200, 0, 0],
+                },
+                Instance {
+                    id: 2,
+                    class: ObjectClass::Wall,
+                    footprint: Rect::new(0.0, 0.0, 0.0, 0.0),
+                    blocks: false,
+                    colour: [9, 9, 9],
+                },
+            ],
+            parts: vec![
+                Part {
+                    min: [tx, ty, tz],
+                    max: [tx + 0.25, ty + 0.2, tz + 0.2],
+                    colour: [200, 0, 0],
+                    faces: faces::ALL,
+                    instance: 1,
+                },
+                // A wall segment that occludes from some directions.
+                Part {
+                    min: [w * 0.5, 0.0, d * 0.4],
+                    max: [w * 0.5 + 0.05, 2.0, d * 0.6],
+                    colour: [9, 9, 9],
+                    faces: faces::ALL,
+                    instance: 2,
+                },
+            ],
+            navigable,
+        };
+        World::build(scene)
+    }
+
+    /// Fewest actions to a pose that sees the toaster, by trying every action sequence up to
+    /// `limit` long (visibility by the rule function itself, cached per pose).
+    fn brute_force(world: &World, start: Pose, limit: u32) -> Option<u32> {
+        let mut cache: HashMap<Pose, bool> = HashMap::new();
+        let mut frame = Frame::default();
+        let mut sees = |p: Pose| {
+            *cache.entry(p).or_insert_with(|| {
+                !visible_instances(&world.scene, p, &[ObjectClass::Toaster], &mut frame).is_empty()
+            })
+        };
+        fn search(world: &World, p: Pose, depth: u32, sees: &mut dyn FnMut(Pose) -> bool) -> bool {
+            if sees(p) {
+                return true;
+            }
+            depth > 0
+                && MOVES
+                    .iter()
+                    .any(|&a| search(world, apply_action(&world.scene, p, a).0, depth - 1, sees))
+        }
+        (0..=limit).find(|&d| search(world, start, d, &mut sees))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        #[test]
+        fn bfs_equals_brute_force(
+            cols in 4usize..8, rows in 4usize..8,
+            blocked in proptest::collection::vec(0usize..64, 0..10),
+            fx in 0.0f32..1.0, fz in 0.0f32..1.0, ty in 0.0f32..1.2,
+            starts in proptest::collection::vec((0usize..64, 0u8..8), 3),
+        ) {
+            let world = small_world(cols, rows, &blocked, fx * (cols as f32 * 0.25 - 0.25), fz * (rows as f32 * 0.25 - 0.2), ty);
+            let dist = world.distances_to(ObjectClass::Toaster);
+            let limit = 5;
+            for (cell, heading) in starts {
+                let (col, row) = ((cell % cols) as i32, ((cell / cols) % rows) as i32);
+                let start = Pose { col, row, heading, horizon: 0 };
+                let Some(s) = world.state(start) else { continue };
+                let bfs = dist[s as usize];
+                let brute = brute_force(&world, start, limit);
+                if bfs <= limit {
+                    prop_assert_eq!(brute, Some(bfs));
+                } else {
+                    prop_assert_eq!(brute, None);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_scene_is_deterministic_and_complete() {
+        use rayon::prelude::*;
+        let ids: Vec<SceneId> = [Split::Train, Split::Val, Split::Test]
+            .into_iter()
+            .flat_map(SceneId::all_in)
+            .collect();
+        assert_eq!(ids.len(), 120);
+        let committed: std::collections::BTreeMap<String, String> =
+            serde_json::from_str(include_str!("../data/scene_fingerprints.json")).unwrap();
+        let results: Vec<(SceneId, u64, bool)> = ids
+            .par_iter()
+            .map(|&id| {
+                let w = World::generate(id);
+                let again = World::generate(id);
+                assert_eq!(
+                    w.scene.fingerprint(),
+                    again.scene.fingerprint(),
+                    "{id} is not deterministic"
+                );
+                let ok = id.room.targets().iter().all(|&t| w.reachable_visible(t));
+                (id, w.scene.fingerprint(), ok)
+            })
+            .collect();
+        for (id, fp, ok) in results {
+            assert!(
+                ok,
+                "{id}: some target is not visible from any reachable pose"
+            );
+            assert_eq!(
+                committed.get(&id.to_string()),
+                Some(&format!("{fp:016x}")),
+                "{id} changed: bump GENERATOR_VERSION and regenerate data (see README)"
+            );
+        }
+    }
+
+    #[test]
+    fn rooms_hold_their_furniture_and_cooccurrences() {
+        use ObjectClass::*;
+        let all: Vec<&Arc<World>> = [Split::Val, Split::Test]
+            .iter()
+            .flat_map(|&s| worlds(s).iter())
+            .collect();
+        let near = |w: &World, a: ObjectClass, b: ObjectClass, m: f32| {
+            w.scene.instances_of(a).all(|ia| {
+                w.scene.instances_of(b).any(|ib| {
+                    let r = ib.footprint;
+                    let f = ia.footprint;
+                    // Distance between the two rectangles.
+                    let dx = (r.x0 - f.x1).max(f.x0 - r.x1).max(0.0);
+                    let dz = (r.z0 - f.z1).max(f.z0 - r.z1).max(0.0);
+                    (dx * dx + dz * dz).sqrt() <= m
+                })
+            })
+        };
+        for w in all {
+            let has = |c: ObjectClass| w.scene.instances_of(c).next().is_some();
+            let room = w.scene.id.room;
+            let furniture: &[ObjectClass] = match room {
+                RoomType::Kitchen => &[Fridge, CounterTop, Stove, KitchenSink],
+                RoomType::LivingRoom => &[Sofa, TvStand, Television],
+                RoomType::Bedroom => &[Bed, Nightstand],
+                RoomType::Bathroom => &[Toilet, Vanity, Sink],
+            };
+            for &c in furniture
+                .iter()
+                .chain(room.targets())
+                .chain(&[Door, LightSwitch])
+            {
+                assert!(has(c), "{} lacks {}", w.scene.id, c.name());
+            }
+            assert!(
+                near(w, LightSwitch, Door, 0.35),
+                "{}: switch not beside the door",
+                w.scene.id
+            );
+            match room {
+                RoomType::Kitchen => {
+                    assert!(
+                        near(w, Toaster, Fridge, 2.0) && near(w, CoffeeMachine, Fridge, 2.0),
+                        "{}: toaster/coffee far from fridge",
+                        w.scene.id
+                    );
+                    assert!(
+                        near(w, Toaster, CounterTop, 0.0),
+                        "{}: toaster not on a counter",
+                        w.scene.id
+                    );
+                }
+                RoomType::LivingRoom => assert!(
+                    near(w, Television, TvStand, 0.0) && near(w, Pillow, Sofa, 0.0),
+                    "{}",
+                    w.scene.id
+                ),
+                RoomType::Bedroom => assert!(
+                    near(w, AlarmClock, Bed, 1.6) && near(w, Lamp, Nightstand, 0.0),
+                    "{}: clock/lamp not by the bed",
+                    w.scene.id
+                ),
+                RoomType::Bathroom => {
+                    assert!(
+                        near(w, ToiletPaper, Toilet, 0.5),
+                        "{}: paper not by the toilet",
+                        w.scene.id
+                    );
+                    assert!(
+                        w.scene
+                            .instances_of(SoapBottle)
+                            .all(|s| near(w, SoapBottle, Sink, 0.6)
+                                || near(w, SoapBottle, Bathtub, 0.0)
+                                || s.id == 0),
+                        "{}: soap not by sink or tub",
+                        w.scene.id
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn moves_are_reversible_on_the_grid() {
+        // MoveAhead then two U-turns back: the graph is symmetric, as corner-cutting is symmetric.
+        for w in worlds(Split::Test).iter().take(4) {
+            for s in 0..w.state_count() as StateId {
+                let t = w.successor(s, 0);
+                if t != s {
+                    let mut u = t;
+                    for _ in 0..4 {
+                        u = w.successor(u, 2);
+                    }
+                    assert_eq!(w.pose(w.successor(u, 0)).col, w.pose(s).col);
+                    assert_eq!(w.pose(w.successor(u, 0)).row, w.pose(s).row);
+                }
+            }
+        }
+    }
+}

@@ -46,9 +46,10 @@ struct Args {
     /// Output PNG for --render-scene.
     #[arg(long, value_name = "PNG", default_value = "scene.png")]
     out: PathBuf,
-    /// Regenerate the committed validation and test episode files into this folder and exit.
+    /// Regenerate the committed data (validation and test episode files, scene fingerprints)
+    /// into this folder and exit; run after a GENERATOR_VERSION bump.
     #[arg(long, value_name = "DIR")]
-    write_episodes: Option<PathBuf>,
+    write_data: Option<PathBuf>,
 }
 
 fn main() {
@@ -111,11 +112,26 @@ fn run(args: Args) -> Result<(), String> {
         );
         return Ok(());
     }
-    if let Some(dir) = &args.write_episodes {
+    if let Some(dir) = &args.write_data {
+        let all: Vec<SceneId> = [Split::Train, Split::Val, Split::Test]
+            .into_iter()
+            .flat_map(SceneId::all_in)
+            .collect();
+        let worlds = build_worlds(&all);
+        let fingerprints: BTreeMap<String, String> = worlds
+            .iter()
+            .map(|(id, w)| (id.to_string(), format!("{:016x}", w.scene.fingerprint())))
+            .collect();
+        let path = dir.join("scene_fingerprints.json");
+        let text = serde_json::to_string_pretty(&fingerprints).expect("fingerprints serialise");
+        std::fs::write(&path, text + "\n")
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        println!("wrote {} ({} scenes)", path.display(), fingerprints.len());
         for split in [Split::Val, Split::Test] {
-            let ids = SceneId::all_in(split);
-            let worlds = build_worlds(&ids);
-            let list: Vec<Arc<World>> = worlds.values().cloned().collect();
+            let list: Vec<Arc<World>> = SceneId::all_in(split)
+                .iter()
+                .map(|id| worlds[id].clone())
+                .collect();
             let set = generate_set(split, &list);
             let path = dir.join(format!("episodes_{}.json", split.name()));
             std::fs::write(&path, set.to_json())

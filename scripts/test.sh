@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Runs every test of the project: formatting, lints, the Rust test suite (release: the tests
+# build and search whole scenes), the evaluator end to end, and the wasm build under Node
+# (pixels bit-identical to native, render speed). Installs what it needs that is missing.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+
+step "toolchain"
+if command -v rustup >/dev/null 2>&1; then
+  rustup target list --installed | grep -q wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
+  rustup component list --installed | grep -q rustfmt || rustup component add rustfmt
+  rustup component list --installed | grep -q clippy || rustup component add clippy
+fi
+command -v node >/dev/null 2>&1 || { echo "node (>= 18) is required for the wasm tests" >&2; exit 1; }
+
+step "rustfmt"
+cargo fmt --all -- --check
+
+step "clippy"
+cargo clippy --release --all-targets -- -D warnings
+
+step "cargo test (release)"
+cargo test --release
+
+step "evaluator: Oracle must score 100/100 on the 1000 test episodes"
+cargo run --release --quiet --bin eval -- --agent oracle --split test --json target/oracle_test.json
+node -e '
+const r = require(process.argv[1]);
+if (r.episodes !== 1000 || r.overall.success !== 100 || r.overall.spl !== 100) {
+  console.error("oracle report is not 100/100 on 1000 episodes:", JSON.stringify(r.overall)); process.exit(1);
+}' "$PWD/target/oracle_test.json"
+cargo run --release --quiet --bin eval -- --agent random --split test --json target/random_test.json >/dev/null
+cargo run --release --quiet --bin eval -- --agent oracle --split val --sample 40 --seed 3 --trace target/trace.jsonl >/dev/null
+test "$(wc -l < target/trace.jsonl)" -eq 40
+cargo run --release --quiet --bin eval -- --render-scene kitchen:26 --out target/kitchen26.png >/dev/null
+test -s target/kitchen26.png
+# A malformed episode file is refused with a message, not a panic.
+echo '{"format":"spatial-nav-episodes"}' > target/bad_episodes.json
+if out=$(cargo run --release --quiet --bin eval -- --episodes target/bad_episodes.json 2>&1); then
+  echo "eval accepted a malformed episode file" >&2; exit 1
+fi
+echo "$out" | grep -q "malformed episode file" || { echo "unexpected error text: $out" >&2; exit 1; }
+
+step "wasm: build, pixels identical to native, render speed under Node"
+cargo build --release --lib --target wasm32-unknown-unknown
+expected=$(cargo run --release --quiet --bin bench -- --checksum 64)
+node tests/wasm_render.mjs target/wasm32-unknown-unknown/release/spatial_nav.wasm "$expected" 1
+
+step "all tests passed"
