@@ -45,3 +45,12 @@ pub(crate) mod testutil {
         })
     }
 }
+#[cfg(not(target_arch = "wasm32"))]
+pub mod a2c;
+pub mod artifacts;
+pub mod encoder;
+pub mod model;
+pub mod observe;
+pub mod plot;
+pub mod returns;
+pub mod words;

@@ -1,14 +1,23 @@
 //! Benchmarks of the simulator, written as named figures to JSON (`--json PATH`).
 
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use burn::tensor::TensorData;
 use clap::Parser;
+use spatial_nav::a2c::{a2c_loss, synthetic_loss, FeatureCache};
 use spatial_nav::agents::OracleAgent;
 use spatial_nav::checksum::{checksum_poses, checksum_worlds, render_checksum};
+use spatial_nav::encoder::{Encoder, FEATURE_DIM};
 use spatial_nav::env::{Env, EnvConfig};
 use spatial_nav::episodes::fixed_set;
+use spatial_nav::episodes::TrainingSampler;
+use spatial_nav::model::{ModelConfig, ModelKind, Policy, Recurrent};
+use spatial_nav::observe::observation_chw;
 use spatial_nav::render::{render, Channels, Frame};
 use spatial_nav::rng::Rng;
 use spatial_nav::rules::{Action, Pose};
 use spatial_nav::scene::{SceneId, Split};
+use spatial_nav::words::WordVectors;
 use spatial_nav::world::World;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -24,6 +33,13 @@ struct Args {
     /// Seconds to spend on each figure.
     #[arg(long, default_value_t = 2.0)]
     seconds: f64,
+    /// Also measure the learning figures (A2C update, end-to-end training, policy step) on
+    /// these backends, comma-separated (flex, ndarray); empty to skip.
+    #[arg(long, default_value = "flex,ndarray")]
+    backends: String,
+    /// Model for the learning figures.
+    #[arg(long, default_value = "ours")]
+    model: String,
     /// Print only the pixel checksum of COUNT fixed poses at 128² (compared with the wasm build).
     #[arg(long, value_name = "COUNT")]
     checksum: Option<u32>,
@@ -67,6 +83,122 @@ fn render_fps(worlds: &[Arc<World>], poses: &[(usize, Pose)], size: usize, secon
         n += poses.len();
     }
     n as f64 / start.elapsed().as_secs_f64()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+/// A2C update time (12 envs x 30 steps), end-to-end training steps/s on 8 training scenes, and
+/// one inference policy step (render + encoder + model, batch 1), on one backend.
+fn learning_figures(
+    backend: &str,
+    kind: ModelKind,
+    test_worlds: &[Arc<World>],
+    test_ids: &[SceneId],
+) -> Vec<(String, f64)> {
+    #[allow(deprecated)]
+    let device = match backend {
+        "flex" => Device::flex(),
+        "ndarray" => Device::ndarray(),
+        other => panic!("unknown backend {other}"),
+    };
+    let words = WordVectors::builtin();
+    let ad = device.clone().autodiff();
+    let config = ModelConfig {
+        kind,
+        feature_dim: FEATURE_DIM,
+        word_dim: words.dim(),
+    };
+    let mut policy = Policy::new(config, 1, &ad);
+    let mut optim = AdamConfig::new()
+        .with_epsilon(1e-3)
+        .with_amsgrad(true)
+        .init();
+    let mut rng = Rng::new(3);
+    let mut times = Vec::new();
+    for k in 0..6 {
+        let t = Instant::now();
+        let loss = synthetic_loss(&policy, 12, 30, words.dim(), &mut rng, &ad);
+        let grads = GradientsParams::from_grads(loss.backward(), &policy);
+        policy = optim.step(1e-4, policy, grads);
+        if k > 0 {
+            times.push(t.elapsed().as_secs_f64() * 1000.0);
+        }
+    }
+    let update_ms = median(times);
+    // End to end: real episodes on 8 training scenes with a fresh encoder (features cached).
+    let train_ids: Vec<SceneId> = SceneId::all_in(Split::Train)
+        .into_iter()
+        .filter(|id| id.index <= 2)
+        .collect();
+    let train_worlds: Vec<Arc<World>> = train_ids
+        .iter()
+        .map(|&id| Arc::new(World::generate(id)))
+        .collect();
+    let mut sampler = TrainingSampler::new(train_worlds, 5);
+    let mut cache = FeatureCache::new(Encoder::new(&device), device.clone());
+    for _ in 0..5 {
+        let (loss, _) = a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
+        let grads = GradientsParams::from_grads(loss.backward(), &policy);
+        policy = optim.step(1e-4, policy, grads);
+    }
+    let t = Instant::now();
+    let mut steps = 0;
+    for _ in 0..15 {
+        let (loss, stats) = a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
+        let grads = GradientsParams::from_grads(loss.backward(), &policy);
+        policy = optim.step(1e-4, policy, grads);
+        steps += stats.steps;
+    }
+    let train_steps_per_s = steps as f64 / t.elapsed().as_secs_f64();
+    // Inference step: render 112x112, encode, one policy step, batch 1.
+    let frozen = policy.valid();
+    let encoder = Encoder::new(&device);
+    let w = &test_worlds[0];
+    let _ = test_ids;
+    let mut frame = Frame::default();
+    let mut recurrent = Recurrent::zeros(1, &device);
+    let word = Tensor::<2>::from_data(
+        TensorData::new(
+            words
+                .vector(spatial_nav::catalog::ObjectClass::Toaster)
+                .to_vec(),
+            [1, words.dim()],
+        ),
+        &device,
+    );
+    let cells = w.start_cells();
+    let mut times = Vec::new();
+    for k in 0..40 {
+        let (col, row) = cells[k % cells.len()];
+        let t = Instant::now();
+        let x = observation_chw(
+            &w.scene,
+            Pose {
+                col,
+                row,
+                heading: (k % 8) as u8,
+                horizon: 0,
+            },
+            &mut frame,
+        );
+        let feats = encoder.features_of(&x, 1, &device);
+        let f = Tensor::<3>::from_data(TensorData::new(feats, [1, 49, FEATURE_DIM]), &device);
+        let out = frozen.step(f, word.clone(), &recurrent, None);
+        let _ = out.logits.clone().into_data();
+        recurrent = out.state;
+        if k >= 5 {
+            times.push(t.elapsed().as_secs_f64() * 1000.0);
+        }
+    }
+    let p = |s: &str| format!("{s}_{backend}");
+    vec![
+        (p("a2c_update_ms"), update_ms),
+        (p("train_env_steps_per_s"), train_steps_per_s),
+        (p("policy_step_ms"), median(times)),
+    ]
 }
 
 fn main() {
@@ -159,6 +291,17 @@ fn main() {
     );
     eprintln!("world_build_ms {:.1}", figures["world_build_ms"]);
 
+    let mut figures: BTreeMap<String, f64> = figures
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    for backend in args.backends.split(',').filter(|b| !b.is_empty()) {
+        let kind = ModelKind::parse(&args.model).unwrap_or_else(|e| panic!("{e}"));
+        for (name, value) in learning_figures(backend, kind, &worlds, &ids) {
+            eprintln!("{name} {value:.2}");
+            figures.insert(name, value);
+        }
+    }
     let json = serde_json::to_string_pretty(&figures).expect("figures serialise");
     println!("{json}");
     if let Some(path) = args.json {

@@ -19,9 +19,23 @@ use std::sync::Arc;
 #[derive(Parser, Debug)]
 #[command(about = "Evaluate an agent on spatial-nav's episodes and print Success/SPL (SPEC §3)")]
 struct Args {
-    /// Agent to evaluate: random (uniform over the 6 actions) or oracle (shortest path, then Done).
+    /// Agent to evaluate: random (uniform over the 6 actions), oracle (shortest path, then
+    /// Done) or model (a trained policy, with --weights).
     #[arg(long, default_value = "random")]
     agent: String,
+    /// Trained policy for --agent model: its manifest (.json) or weights (.bpk); the encoder is
+    /// read from encoder.json/.bpk in the same folder.
+    #[arg(long, value_name = "PATH")]
+    weights: Option<PathBuf>,
+    /// Expected model kind of --weights (refused if the weights are another model).
+    #[arg(long)]
+    model: Option<String>,
+    /// Compute backend for --agent model: flex or ndarray.
+    #[arg(long, default_value = "flex")]
+    backend: String,
+    /// Episodes run in lockstep through the policy (--agent model).
+    #[arg(long, default_value_t = 25)]
+    batch: usize,
     /// Split whose fixed episodes (or scenes, with --sample) are used: val or test.
     #[arg(long, default_value = "test")]
     split: String,
@@ -92,9 +106,60 @@ fn make_agent(name: &str) -> Result<Box<dyn Agent + Send>, String> {
         "random" => Ok(Box::new(RandomAgent::new())),
         "oracle" => Ok(Box::new(OracleAgent::default())),
         other => Err(format!(
-            "unknown agent '{other}' (expected random or oracle)"
+            "unknown agent '{other}' (expected random, oracle or model)"
         )),
     }
+}
+
+/// Loads a trained policy and its encoder, checking that they belong together.
+fn load_model(
+    args: &Args,
+    device: &burn::prelude::Device,
+) -> Result<
+    (
+        spatial_nav::model::Policy,
+        spatial_nav::encoder::Encoder,
+        String,
+    ),
+    String,
+> {
+    use spatial_nav::artifacts::{load_encoder, load_policy, Manifest};
+    let path = args
+        .weights
+        .as_ref()
+        .ok_or("--agent model needs --weights PATH")?;
+    let (mp, bp) = (path.with_extension("json"), path.with_extension("bpk"));
+    let read =
+        |p: &PathBuf| std::fs::read(p).map_err(|e| format!("cannot read {}: {e}", p.display()));
+    let manifest = Manifest::from_json(&String::from_utf8_lossy(&read(&mp)?))
+        .map_err(|e| format!("{}: {e}", mp.display()))?;
+    let words = spatial_nav::words::WordVectors::builtin();
+    let expect = args
+        .model
+        .as_deref()
+        .map(spatial_nav::model::ModelKind::parse)
+        .transpose()?;
+    let policy = load_policy(&manifest, &read(&bp)?, expect, words.id(), device)
+        .map_err(|e| format!("{}: {e}", bp.display()))?;
+    let dir = path.parent().unwrap_or(std::path::Path::new("."));
+    let (emp, ebp) = (dir.join("encoder.json"), dir.join("encoder.bpk"));
+    let em = Manifest::from_json(&String::from_utf8_lossy(&read(&emp)?))
+        .map_err(|e| format!("{}: {e}", emp.display()))?;
+    if manifest.encoder_sha256.as_deref() != Some(em.sha256.as_str()) {
+        return Err(format!(
+            "{} was trained on another encoder than {} (SHA-256 differs)",
+            bp.display(),
+            ebp.display()
+        ));
+    }
+    let encoder =
+        load_encoder(&em, &read(&ebp)?, device).map_err(|e| format!("{}: {e}", ebp.display()))?;
+    let name = manifest
+        .model
+        .as_ref()
+        .map(|c| c.kind.name().to_string())
+        .unwrap_or_default();
+    Ok((policy, encoder, name))
 }
 
 fn run(args: Args) -> Result<(), String> {
@@ -140,7 +205,9 @@ fn run(args: Args) -> Result<(), String> {
         }
         return Ok(());
     }
-    make_agent(&args.agent)?;
+    if args.agent != "model" {
+        make_agent(&args.agent)?;
+    }
     let split = Split::parse(&args.split)?;
     let set: EpisodeSet = if let Some(path) = &args.episodes {
         let text = std::fs::read_to_string(path)
@@ -174,33 +241,63 @@ fn run(args: Args) -> Result<(), String> {
         set.verify(&mut lookup)?;
     }
     let bar = progress(set.episodes.len(), "episodes");
-    let indexed: Vec<(usize, &Episode)> = set.episodes.iter().enumerate().collect();
-    let results: Vec<Result<(Outcome, Vec<spatial_nav::rules::Action>), String>> = indexed
-        .par_iter()
-        .map_init(
-            || make_agent(&args.agent).expect("checked above"),
-            |agent, &(i, ep)| {
-                let r = run_episode(
-                    &worlds[&ep.scene],
-                    agent.as_mut(),
-                    ep,
-                    episode_seed(args.seed, i),
-                );
-                bar.inc(1);
-                r
-            },
+    let mut agent_name = args.agent.clone();
+    let results: Vec<(Outcome, Vec<spatial_nav::rules::Action>)> = if args.agent == "model" {
+        #[allow(deprecated)]
+        let device = match args.backend.as_str() {
+            "flex" => burn::prelude::Device::flex(),
+            "ndarray" => burn::prelude::Device::ndarray(),
+            other => {
+                return Err(format!(
+                    "unknown backend '{other}' (expected flex or ndarray)"
+                ))
+            }
+        };
+        let (policy, encoder, name) = load_model(&args, &device)?;
+        agent_name = name;
+        let words = spatial_nav::words::WordVectors::builtin();
+        let mut cache = spatial_nav::a2c::FeatureCache::new(encoder, device.clone());
+        let map: std::collections::HashMap<SceneId, Arc<World>> =
+            worlds.iter().map(|(k, v)| (*k, v.clone())).collect();
+        spatial_nav::a2c::run_policy_episodes(
+            &policy,
+            &mut cache,
+            &words,
+            &map,
+            &set.episodes,
+            args.seed,
+            args.batch.max(1),
+            &device,
+            |n| bar.inc(n as u64),
         )
-        .collect();
+    } else {
+        let indexed: Vec<(usize, &Episode)> = set.episodes.iter().enumerate().collect();
+        let results: Vec<Result<(Outcome, Vec<spatial_nav::rules::Action>), String>> = indexed
+            .par_iter()
+            .map_init(
+                || make_agent(&args.agent).expect("checked above"),
+                |agent, &(i, ep)| {
+                    let r = run_episode(
+                        &worlds[&ep.scene],
+                        agent.as_mut(),
+                        ep,
+                        episode_seed(args.seed, i),
+                    );
+                    bar.inc(1);
+                    r
+                },
+            )
+            .collect();
+        results.into_iter().collect::<Result<_, _>>()?
+    };
     bar.finish_and_clear();
-    let results: Vec<(Outcome, Vec<spatial_nav::rules::Action>)> =
-        results.into_iter().collect::<Result<_, _>>()?;
     let outcomes: Vec<Outcome> = results.iter().map(|(o, _)| o.clone()).collect();
     let label = match (&args.episodes, args.sample) {
         (Some(p), _) => p.display().to_string(),
         (None, Some(n)) => format!("{} (sample of {n}, seed {})", split.name(), args.seed),
         _ => split.name().to_string(),
     };
-    let report = Report::new(&args.agent, &label, &outcomes);
+    let report = Report::new(&agent_name, &label, &outcomes);
     print!("{}", report.to_markdown());
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report).expect("report serialises");

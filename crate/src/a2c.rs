@@ -1,0 +1,454 @@
+//! A2C training (SPEC §5) on cached encoder features, and the batched policy runner shared by
+//! validation and evaluation. Native only: it uses threads (rayon) to render.
+
+use crate::agents::episode_seed;
+use crate::catalog::ObjectClass;
+use crate::encoder::{Encoder, FEATURE_DIM};
+use crate::episodes::{Episode, TrainingSampler};
+use crate::metrics::Outcome;
+use crate::model::{Policy, Recurrent, CELLS};
+use crate::observe::observation_chw;
+use crate::render::Frame;
+use crate::returns::{returns_and_advantages, GAMMA, TAU};
+use crate::rng::Rng;
+use crate::rules::{is_success, reward, step_cap, Action};
+use crate::scene::SceneId;
+use crate::words::WordVectors;
+use crate::world::{StateId, World, MOVES};
+use burn::prelude::*;
+use burn::tensor::activation::{log_softmax, softmax};
+use burn::tensor::TensorData;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// Frozen encoder features per (scene, state), computed on first use.
+pub struct FeatureCache {
+    encoder: Encoder,
+    device: Device,
+    by_scene: HashMap<SceneId, Vec<Option<Box<[f32]>>>>,
+    pub computed: usize,
+}
+
+impl FeatureCache {
+    pub fn new(encoder: Encoder, device: Device) -> FeatureCache {
+        FeatureCache {
+            encoder,
+            device,
+            by_scene: HashMap::new(),
+            computed: 0,
+        }
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.computed * CELLS * FEATURE_DIM * 4
+    }
+
+    /// Features [n, 49, d_v] of the given states, flattened; missing ones are rendered (in
+    /// parallel) and encoded in one batch.
+    pub fn gather(&mut self, reqs: &[(&Arc<World>, StateId)]) -> Vec<f32> {
+        let mut missing: Vec<(Arc<World>, StateId)> = Vec::new();
+        for (w, s) in reqs {
+            let slot = self
+                .by_scene
+                .entry(w.scene.id)
+                .or_insert_with(|| vec![None; w.state_count()]);
+            if slot[*s as usize].is_none()
+                && !missing
+                    .iter()
+                    .any(|(mw, ms)| mw.scene.id == w.scene.id && ms == s)
+            {
+                missing.push(((*w).clone(), *s));
+            }
+        }
+        for chunk in missing.chunks(64) {
+            let frames: Vec<Vec<f32>> = chunk
+                .par_iter()
+                .map_init(Frame::default, |frame, (w, s)| {
+                    observation_chw(&w.scene, w.pose(*s), frame)
+                })
+                .collect();
+            let flat: Vec<f32> = frames.concat();
+            let feats = self.encoder.features_of(&flat, chunk.len(), &self.device);
+            let per = CELLS * FEATURE_DIM;
+            for (k, (w, s)) in chunk.iter().enumerate() {
+                let slot = self.by_scene.get_mut(&w.scene.id).expect("slot made above");
+                slot[*s as usize] = Some(feats[k * per..(k + 1) * per].to_vec().into_boxed_slice());
+                self.computed += 1;
+            }
+        }
+        let mut out = Vec::with_capacity(reqs.len() * CELLS * FEATURE_DIM);
+        for (w, s) in reqs {
+            out.extend_from_slice(
+                self.by_scene[&w.scene.id][*s as usize]
+                    .as_ref()
+                    .expect("filled above"),
+            );
+        }
+        out
+    }
+}
+
+fn tensor3(v: Vec<f32>, shape: [usize; 3], device: &Device) -> Tensor<3> {
+    Tensor::from_data(TensorData::new(v, shape), device)
+}
+
+fn tensor2(v: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(v, shape), device)
+}
+
+fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().expect("f32 tensor")
+}
+
+/// Samples an index from probabilities with one draw of the portable stream.
+pub fn sample_action(probs: &[f32], rng: &mut Rng) -> usize {
+    let u = rng.unit_f32();
+    let mut acc = 0.0;
+    for (i, &p) in probs.iter().enumerate() {
+        acc += p;
+        if u < acc {
+            return i;
+        }
+    }
+    probs.len() - 1
+}
+
+/// Word vectors of the targets, [B, d_g].
+fn word_batch(words: &WordVectors, targets: &[ObjectClass], device: &Device) -> Tensor<2> {
+    let mut v = Vec::with_capacity(targets.len() * words.dim());
+    for &t in targets {
+        v.extend_from_slice(words.vector(t));
+    }
+    tensor2(v, [targets.len(), words.dim()], device)
+}
+
+/// Statistics of one A2C update.
+#[derive(Clone, Debug, Default)]
+pub struct UpdateStats {
+    pub episodes: usize,
+    pub steps: usize,
+    pub successes: usize,
+    pub loss: f32,
+    pub policy_loss: f32,
+    pub value_loss: f32,
+    pub entropy: f32,
+}
+
+/// One synchronous A2C update: `n_envs` training episodes (capped at 30 steps) run in lockstep
+/// through the autodiff policy, then one gradient step on the summed SAVN loss (averaged over
+/// environments). Returns the loss tensor for the caller's optimizer and the statistics.
+pub fn a2c_loss(
+    policy: &Policy,
+    cache: &mut FeatureCache,
+    sampler: &mut TrainingSampler,
+    words: &WordVectors,
+    rng: &mut Rng,
+    n_envs: usize,
+    device: &Device,
+) -> (Tensor<1>, UpdateStats) {
+    let tasks: Vec<(Arc<World>, Episode)> = (0..n_envs).map(|_| sampler.sample()).collect();
+    let targets: Vec<ObjectClass> = tasks.iter().map(|(_, e)| e.target).collect();
+    let word = word_batch(words, &targets, device);
+    let mut states: Vec<StateId> = tasks
+        .iter()
+        .map(|(w, e)| w.state(e.start).expect("start is a state"))
+        .collect();
+    let mut alive = vec![true; n_envs];
+    let mut success = vec![false; n_envs];
+    let mut terminal = vec![false; n_envs];
+    let mut recurrent = Recurrent::zeros(n_envs, device);
+    let cap = step_cap(tasks[0].0.scene.id.room, true) as usize;
+    let mut log_probs: Vec<Tensor<1>> = Vec::new();
+    let mut entropies: Vec<Tensor<1>> = Vec::new();
+    let mut values: Vec<Tensor<1>> = Vec::new();
+    let mut rewards: Vec<Vec<f32>> = vec![Vec::new(); n_envs];
+    let mut value_data: Vec<Vec<f32>> = vec![Vec::new(); n_envs];
+    let mut masks: Vec<Vec<f32>> = Vec::new();
+    let mut steps = 0;
+    for _t in 0..cap {
+        if !alive.iter().any(|&a| a) {
+            break;
+        }
+        let reqs: Vec<(&Arc<World>, StateId)> = tasks
+            .iter()
+            .zip(&states)
+            .map(|((w, _), &s)| (w, s))
+            .collect();
+        let feats = tensor3(cache.gather(&reqs), [n_envs, CELLS, FEATURE_DIM], device);
+        let out = policy.step(feats, word.clone(), &recurrent, Some(rng));
+        let logp = log_softmax(out.logits.clone(), 1);
+        let probs = softmax(out.logits, 1);
+        let entropy = -(probs.clone() * logp.clone()).sum_dim(1).reshape([n_envs]);
+        let probs_v = to_vec(probs);
+        let value_v = to_vec(out.value.clone());
+        let mut chosen = vec![0i64; n_envs];
+        let mut mask = vec![0.0f32; n_envs];
+        for e in 0..n_envs {
+            if !alive[e] {
+                continue;
+            }
+            mask[e] = 1.0;
+            steps += 1;
+            let a = sample_action(&probs_v[e * Action::COUNT..(e + 1) * Action::COUNT], rng);
+            chosen[e] = a as i64;
+            let action = Action::ALL[a];
+            let w = &tasks[e].0;
+            let ok = if action == Action::Done {
+                let s = is_success(
+                    action,
+                    w.sees(states[e], targets[e]),
+                    rewards[e].len() as u32 + 1,
+                    cap as u32,
+                );
+                alive[e] = false;
+                terminal[e] = true;
+                success[e] = s;
+                s
+            } else {
+                let k = MOVES
+                    .iter()
+                    .position(|&m| m == action)
+                    .expect("movement action");
+                states[e] = w.successor(states[e], k);
+                false
+            };
+            rewards[e].push(reward(ok));
+            value_data[e].push(value_v[e]);
+            if rewards[e].len() >= cap {
+                alive[e] = false;
+            }
+        }
+        let idx = Tensor::<2, Int>::from_data(TensorData::new(chosen, [n_envs, 1]), device);
+        log_probs.push(logp.gather(1, idx).reshape([n_envs]));
+        entropies.push(entropy);
+        values.push(out.value.reshape([n_envs]));
+        masks.push(mask);
+        recurrent = out.state;
+    }
+    // Bootstrap episodes cut by the cap with the critic's value of their last state (SAVN).
+    let bootstrap: Vec<f32> = {
+        let reqs: Vec<(&Arc<World>, StateId)> = tasks
+            .iter()
+            .zip(&states)
+            .map(|((w, _), &s)| (w, s))
+            .collect();
+        let feats = tensor3(cache.gather(&reqs), [n_envs, CELLS, FEATURE_DIM], device);
+        let out = policy.step(feats, word, &recurrent, None);
+        let v = to_vec(out.value);
+        (0..n_envs)
+            .map(|e| if terminal[e] { 0.0 } else { v[e] })
+            .collect()
+    };
+    let t_len = masks.len();
+    let mut ret = vec![0.0f32; t_len * n_envs];
+    let mut adv = vec![0.0f32; t_len * n_envs];
+    for e in 0..n_envs {
+        let (r, a) = returns_and_advantages(&rewards[e], &value_data[e], bootstrap[e], GAMMA, TAU);
+        for t in 0..r.len() {
+            ret[t * n_envs + e] = r[t];
+            adv[t * n_envs + e] = a[t];
+        }
+    }
+    let mask_t = tensor2(masks.concat(), [t_len, n_envs], device);
+    let ret_t = tensor2(ret, [t_len, n_envs], device);
+    let adv_t = tensor2(adv, [t_len, n_envs], device);
+    let logp_t = Tensor::stack::<2>(log_probs, 0);
+    let ent_t = Tensor::stack::<2>(entropies, 0);
+    let val_t = Tensor::stack::<2>(values, 0);
+    let n = n_envs as f32;
+    let policy_loss = ((-(logp_t * adv_t) - ent_t.clone() * 0.01) * mask_t.clone()).sum() / n;
+    let value_loss = ((ret_t - val_t).powf_scalar(2.0) * 0.5 * mask_t.clone()).sum() / n;
+    let loss = policy_loss.clone() + value_loss.clone() * 0.5;
+    let stats = UpdateStats {
+        episodes: n_envs,
+        steps,
+        successes: success.iter().filter(|&&s| s).count(),
+        loss: to_vec(loss.clone())[0],
+        policy_loss: to_vec(policy_loss)[0],
+        value_loss: to_vec(value_loss)[0],
+        entropy: to_vec((ent_t * mask_t).sum())[0] / steps.max(1) as f32,
+    };
+    (loss, stats)
+}
+
+/// Runs episodes with a policy in lockstep batches (inference, sampled actions from the portable
+/// per-episode stream `episode_seed(seed, index)`), with the evaluation caps.
+/// Returns each episode's outcome and actions.
+#[allow(clippy::too_many_arguments)]
+pub fn run_policy_episodes(
+    policy: &Policy,
+    cache: &mut FeatureCache,
+    words: &WordVectors,
+    worlds: &HashMap<SceneId, Arc<World>>,
+    episodes: &[Episode],
+    seed: u64,
+    batch: usize,
+    device: &Device,
+    mut progress: impl FnMut(usize),
+) -> Vec<(Outcome, Vec<Action>)> {
+    let mut results = Vec::with_capacity(episodes.len());
+    for (chunk_index, chunk) in episodes.chunks(batch).enumerate() {
+        let n = chunk.len();
+        let ws: Vec<&Arc<World>> = chunk.iter().map(|e| &worlds[&e.scene]).collect();
+        let targets: Vec<ObjectClass> = chunk.iter().map(|e| e.target).collect();
+        let word = word_batch(words, &targets, device);
+        let mut states: Vec<StateId> = chunk
+            .iter()
+            .zip(&ws)
+            .map(|(e, w)| w.state(e.start).expect("start is a state"))
+            .collect();
+        let mut rngs: Vec<Rng> = (0..n)
+            .map(|k| Rng::new(episode_seed(seed, chunk_index * batch + k)))
+            .collect();
+        let caps: Vec<u32> = chunk
+            .iter()
+            .map(|e| step_cap(e.scene.room, false))
+            .collect();
+        let mut actions: Vec<Vec<Action>> = vec![Vec::new(); n];
+        let mut done: Vec<Option<bool>> = vec![None; n];
+        let mut recurrent = Recurrent::zeros(n, device);
+        while done.iter().any(|d| d.is_none()) {
+            let reqs: Vec<(&Arc<World>, StateId)> =
+                ws.iter().zip(&states).map(|(w, &s)| (*w, s)).collect();
+            let feats = tensor3(cache.gather(&reqs), [n, CELLS, FEATURE_DIM], device);
+            let out = policy.step(feats, word.clone(), &recurrent, None);
+            let probs = to_vec(softmax(out.logits, 1));
+            for e in 0..n {
+                if done[e].is_some() {
+                    continue;
+                }
+                let a = Action::ALL[sample_action(
+                    &probs[e * Action::COUNT..(e + 1) * Action::COUNT],
+                    &mut rngs[e],
+                )];
+                actions[e].push(a);
+                let taken = actions[e].len() as u32;
+                if a == Action::Done {
+                    done[e] = Some(is_success(
+                        a,
+                        ws[e].sees(states[e], targets[e]),
+                        taken,
+                        caps[e],
+                    ));
+                } else {
+                    let k = MOVES.iter().position(|&m| m == a).expect("movement action");
+                    states[e] = ws[e].successor(states[e], k);
+                    if taken >= caps[e] {
+                        done[e] = Some(false);
+                    }
+                }
+            }
+            recurrent = out.state;
+        }
+        for e in 0..n {
+            let outcome = Outcome {
+                scene: chunk[e].scene,
+                optimal: chunk[e].optimal,
+                taken: actions[e].len() as u32,
+                success: done[e] == Some(true),
+            };
+            results.push((outcome, std::mem::take(&mut actions[e])));
+        }
+        progress(n);
+    }
+    results
+}
+
+/// The compute of one A2C update of `n_envs` × `steps` without the environment: random features
+/// through `policy.step` with BPTT, the SAVN loss on random rewards, backward. For benchmarks:
+/// it measures exactly the model's cost of a full-length update.
+pub fn synthetic_loss(
+    policy: &Policy,
+    n_envs: usize,
+    steps: usize,
+    word_dim: usize,
+    rng: &mut Rng,
+    device: &Device,
+) -> Tensor<1> {
+    let word = tensor2(
+        (0..n_envs * word_dim)
+            .map(|_| rng.range(-0.1, 0.1))
+            .collect(),
+        [n_envs, word_dim],
+        device,
+    );
+    let mut recurrent = Recurrent::zeros(n_envs, device);
+    let mut terms = Vec::new();
+    for _ in 0..steps {
+        let feats = tensor3(
+            (0..n_envs * CELLS * FEATURE_DIM)
+                .map(|_| rng.unit_f32())
+                .collect(),
+            [n_envs, CELLS, FEATURE_DIM],
+            device,
+        );
+        let out = policy.step(feats, word.clone(), &recurrent, Some(rng));
+        let logp = log_softmax(out.logits.clone(), 1);
+        let probs = to_vec(softmax(out.logits, 1));
+        let chosen: Vec<i64> = (0..n_envs)
+            .map(|e| sample_action(&probs[e * Action::COUNT..(e + 1) * Action::COUNT], rng) as i64)
+            .collect();
+        let idx = Tensor::<2, Int>::from_data(TensorData::new(chosen, [n_envs, 1]), device);
+        let adv = tensor2(
+            (0..n_envs).map(|_| rng.range(-1.0, 1.0)).collect(),
+            [n_envs, 1],
+            device,
+        );
+        terms.push((-(logp.gather(1, idx) * adv)).sum() + out.value.powf_scalar(2.0).sum() * 0.25);
+        recurrent = out.state;
+    }
+    let mut total = terms.pop().expect("at least one step");
+    for t in terms {
+        total = total + t;
+    }
+    total / n_envs as f32
+}
+
+/// Global gradient-norm clipping as PyTorch's `clip_grad_norm_` (SAVN clips at 100): burn's
+/// built-in clipping works per parameter tensor, which is a different rule.
+pub fn clip_grad_norm<M: burn::module::Module>(
+    module: &M,
+    grads: &mut burn::optim::GradientsParams,
+    max_norm: f32,
+) -> f32 {
+    use burn::module::{ModuleVisitor, Param};
+    struct SquaredNorm<'a> {
+        grads: &'a burn::optim::GradientsParams,
+        acc: Vec<Tensor<1>>,
+    }
+    impl ModuleVisitor for SquaredNorm<'_> {
+        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+            if let Some(g) = self.grads.get::<D>(p.id) {
+                self.acc.push(g.square().sum());
+            }
+        }
+    }
+    struct Scale<'a> {
+        grads: &'a mut burn::optim::GradientsParams,
+        factor: f32,
+    }
+    impl ModuleVisitor for Scale<'_> {
+        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+            if let Some(g) = self.grads.remove::<D>(p.id) {
+                self.grads.register::<D>(p.id, g.mul_scalar(self.factor));
+            }
+        }
+    }
+    let mut v = SquaredNorm {
+        grads,
+        acc: Vec::new(),
+    };
+    module.visit(&mut v);
+    if v.acc.is_empty() {
+        return 0.0;
+    }
+    let norm = Tensor::cat(v.acc, 0).sum().sqrt().into_scalar::<f32>();
+    if norm > max_norm {
+        module.visit(&mut Scale {
+            grads,
+            factor: max_norm / (norm + 1e-6),
+        });
+    }
+    norm
+}

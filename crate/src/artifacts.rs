@@ -1,0 +1,189 @@
+//! Weights on disk and in the page: burnpack bytes plus a JSON manifest that says what they are
+//! (model kind and config, word-vector table, generator version, training episodes, best
+//! validation Success, SHA-256). Loading refuses anything that does not match, naming why.
+
+use crate::encoder::Encoder;
+use crate::generate::GENERATOR_VERSION;
+use crate::model::{ModelConfig, ModelKind, Policy};
+use burn::prelude::*;
+use burn::store::ModuleRecord;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+pub const FORMAT: &str = "spatial-nav-weights";
+pub const FORMAT_VERSION: u32 = 1;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArtifactKind {
+    Encoder,
+    Policy,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub format_version: u32,
+    pub kind: ArtifactKind,
+    /// The policy's config (absent for the encoder).
+    pub model: Option<ModelConfig>,
+    /// Id of the word-vector table the policy was trained with.
+    pub word_vectors: Option<String>,
+    pub generator_version: u32,
+    pub parameters: usize,
+    pub training_episodes: u64,
+    pub best_val_success: Option<f64>,
+    /// Encoder validation figures (cell accuracy %, depth MAE m) for the encoder artifact.
+    pub encoder_val: Option<(f64, f64)>,
+    /// SHA-256 of the burnpack bytes this manifest describes.
+    pub sha256: String,
+    /// SHA-256 of the encoder the policy reads (policy artifacts).
+    pub encoder_sha256: Option<String>,
+}
+
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+impl Manifest {
+    pub fn new(kind: ArtifactKind, bytes: &[u8], parameters: usize) -> Manifest {
+        Manifest {
+            format: FORMAT.into(),
+            format_version: FORMAT_VERSION,
+            kind,
+            model: None,
+            word_vectors: None,
+            generator_version: GENERATOR_VERSION,
+            parameters,
+            training_episodes: 0,
+            best_val_success: None,
+            encoder_val: None,
+            sha256: sha256_hex(bytes),
+            encoder_sha256: None,
+        }
+    }
+
+    pub fn from_json(text: &str) -> Result<Manifest, String> {
+        let m: Manifest =
+            serde_json::from_str(text).map_err(|e| format!("malformed weights manifest: {e}"))?;
+        if m.format != FORMAT {
+            return Err(format!(
+                "not a weights manifest: format is '{}', expected '{FORMAT}'",
+                m.format
+            ));
+        }
+        if m.format_version != FORMAT_VERSION {
+            return Err(format!(
+                "weights format version {} is not supported (expected {FORMAT_VERSION})",
+                m.format_version
+            ));
+        }
+        if m.generator_version != GENERATOR_VERSION {
+            return Err(format!("weights were trained on scene generator version {}, this build has version {GENERATOR_VERSION}", m.generator_version));
+        }
+        Ok(m)
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("manifest serialises") + "\n"
+    }
+
+    /// Checks the bytes are the ones the manifest describes (catches corrupt or truncated files).
+    pub fn check_bytes(&self, bytes: &[u8]) -> Result<(), String> {
+        let got = sha256_hex(bytes);
+        if got != self.sha256 {
+            return Err(format!("weights file is corrupt or truncated: SHA-256 {got} does not match the manifest's {} ({} bytes)", self.sha256, bytes.len()));
+        }
+        Ok(())
+    }
+}
+
+pub fn module_bytes<M: Module>(m: M) -> Vec<u8> {
+    m.into_record()
+        .into_bytes()
+        .expect("burnpack in memory")
+        .to_vec()
+}
+
+fn record_of(bytes: &[u8]) -> Result<ModuleRecord, String> {
+    ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes.to_vec()))
+        .map_err(|e| format!("weights are not a readable burnpack: {e}"))
+}
+
+/// Loads a policy, checking manifest, checksum, expected kind and word-vector table.
+pub fn load_policy(
+    manifest: &Manifest,
+    bytes: &[u8],
+    expect_kind: Option<ModelKind>,
+    words_id: &str,
+    device: &Device,
+) -> Result<Policy, String> {
+    if manifest.kind != ArtifactKind::Policy {
+        return Err(format!(
+            "expected policy weights, got {:?} weights",
+            manifest.kind
+        ));
+    }
+    let config = manifest
+        .model
+        .clone()
+        .ok_or("policy manifest lacks its model config")?;
+    if let Some(k) = expect_kind {
+        if k != config.kind {
+            return Err(format!(
+                "weights are for model '{}', not '{}'",
+                config.kind.name(),
+                k.name()
+            ));
+        }
+    }
+    if manifest.word_vectors.as_deref() != Some(words_id) {
+        return Err(format!(
+            "weights were trained with word vectors '{}', but '{words_id}' are loaded",
+            manifest.word_vectors.as_deref().unwrap_or("?")
+        ));
+    }
+    manifest.check_bytes(bytes)?;
+    Policy::new(config, 0, device)
+        .try_load_record(record_of(bytes)?)
+        .map_err(|e| {
+            format!(
+                "weights do not fit the '{}' model: {e}",
+                manifest
+                    .model
+                    .as_ref()
+                    .map(|c| c.kind.name())
+                    .unwrap_or("?")
+            )
+        })
+}
+
+pub fn load_encoder(manifest: &Manifest, bytes: &[u8], device: &Device) -> Result<Encoder, String> {
+    if manifest.kind != ArtifactKind::Encoder {
+        return Err(format!(
+            "expected encoder weights, got {:?} weights",
+            manifest.kind
+        ));
+    }
+    manifest.check_bytes(bytes)?;
+    Encoder::new(device)
+        .try_load_record(record_of(bytes)?)
+        .map_err(|e| format!("weights do not fit the encoder: {e}"))
+}
+
+/// Writes a file atomically: a temporary file beside it, then a rename.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<(), String> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    std::fs::write(&tmp, bytes).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, path)
+        .map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))
+}

@@ -1,0 +1,640 @@
+//! Native training: pretrains the frozen encoder (when none is found), then trains a policy
+//! with A2C on cached encoder features, keeps the best-validation checkpoint, and exports the
+//! weights the page loads.
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use burn::tensor::TensorData;
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use spatial_nav::a2c::{a2c_loss, clip_grad_norm, run_policy_episodes, FeatureCache};
+use spatial_nav::artifacts::{
+    load_encoder, load_policy, module_bytes, write_atomic, ArtifactKind, Manifest,
+};
+use spatial_nav::catalog::ObjectClass;
+use spatial_nav::encoder::{supervision_loss, Encoder, FEATURE_DIM};
+use spatial_nav::episodes::{fixed_set, Episode, TrainingSampler};
+use spatial_nav::metrics::{Outcome, Report};
+use spatial_nav::model::{ModelConfig, ModelKind, Policy};
+use spatial_nav::observe::{cell_labels, observation_chw, GRID_CELLS, OBS_SIZE};
+use spatial_nav::plot::learning_curve_svg;
+use spatial_nav::render::Frame;
+use spatial_nav::rng::Rng;
+use spatial_nav::rules::Pose;
+use spatial_nav::scene::{SceneId, Split};
+use spatial_nav::words::WordVectors;
+use spatial_nav::world::World;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+#[derive(Parser, Debug, Clone)]
+#[command(
+    about = "Train the encoder and a navigation policy with A2C (SPEC §4-5); export weights for the page"
+)]
+struct Args {
+    /// Policy: ours, baseline, no-target, no-action, no-memory, beta1, mha, concat.
+    #[arg(long, default_value = "ours")]
+    model: String,
+    /// Seed of the policy's initialisation, dropout and the training episode stream.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Training budget in episodes (12 per A2C update).
+    #[arg(long, default_value_t = 36_000)]
+    episodes: u64,
+    /// Stop after this many minutes of policy training even if the budget is not spent (0 = no limit).
+    #[arg(long, default_value_t = 85.0)]
+    max_minutes: f64,
+    /// What to run: all (encoder if missing, then policy), encoder, or policy.
+    #[arg(long, default_value = "all")]
+    stage: String,
+    /// Folder the page loads weights from: <out>/<model>.bpk + .json and encoder.bpk + .json.
+    #[arg(long, default_value = "web/weights")]
+    out: PathBuf,
+    /// Folder for checkpoints, the JSONL log and the learning curve (default runs/<model>-s<seed>).
+    #[arg(long)]
+    run_dir: Option<PathBuf>,
+    /// Continue from the run folder's last checkpoint.
+    #[arg(long)]
+    resume: bool,
+    /// Compute backend: flex or ndarray.
+    #[arg(long, default_value = "flex")]
+    backend: String,
+    /// Synchronous environments per update.
+    #[arg(long, default_value_t = 12)]
+    envs: usize,
+    /// Adam learning rate (SAVN: 1e-4).
+    #[arg(long, default_value_t = 1e-4)]
+    lr: f64,
+    /// Validate every this many updates.
+    #[arg(long, default_value_t = 250)]
+    val_every: u64,
+    /// Validation episodes per check (the first N of the fixed validation set, spread over rooms).
+    #[arg(long, default_value_t = 200)]
+    val_episodes: usize,
+    /// Use this GloVe text file (word v1 v2 ...) instead of the shipped MiniLM vectors.
+    #[arg(long)]
+    glove: Option<PathBuf>,
+    /// Only train on the first N training scenes of each room type (quick runs, tests).
+    #[arg(long)]
+    scenes_per_room: Option<u32>,
+    /// Frames for encoder pretraining (train scenes) and its validation (val scenes).
+    #[arg(long, default_value_t = 16_000)]
+    encoder_frames: usize,
+    /// Encoder pretraining epochs.
+    #[arg(long, default_value_t = 4)]
+    encoder_epochs: usize,
+}
+
+/// Training progress saved with each checkpoint.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+struct Progress {
+    updates: u64,
+    episodes: u64,
+    env_steps: u64,
+    best_val_success: Option<f64>,
+    last_val_success: Option<f64>,
+    elapsed_s: f64,
+}
+
+fn main() {
+    if let Err(e) = run(Args::parse()) {
+        eprintln!("error: {e}");
+        std::process::exit(2);
+    }
+}
+
+fn device_for(backend: &str) -> Result<Device, String> {
+    match backend {
+        "flex" => Ok(Device::flex()),
+        #[allow(deprecated)]
+        "ndarray" => Ok(Device::ndarray()),
+        other => Err(format!(
+            "unknown backend '{other}' (expected flex or ndarray)"
+        )),
+    }
+}
+
+fn bar(len: u64, template: &str) -> ProgressBar {
+    let b = ProgressBar::new(len);
+    b.set_style(
+        ProgressStyle::with_template(template)
+            .unwrap()
+            .progress_chars("=> "),
+    );
+    b
+}
+
+fn build_worlds(ids: &[SceneId]) -> HashMap<SceneId, Arc<World>> {
+    let b = bar(
+        ids.len() as u64,
+        "{msg:>10} [{bar:40}] {pos}/{len} {elapsed_precise}",
+    );
+    b.set_message("scenes");
+    let v: Vec<(SceneId, Arc<World>)> = ids
+        .par_iter()
+        .map(|&id| {
+            let w = Arc::new(World::generate(id));
+            b.inc(1);
+            (id, w)
+        })
+        .collect();
+    b.finish_and_clear();
+    v.into_iter().collect()
+}
+
+fn train_ids(args: &Args) -> Vec<SceneId> {
+    SceneId::all_in(Split::Train)
+        .into_iter()
+        .filter(|id| args.scenes_per_room.is_none_or(|n| id.index <= n))
+        .collect()
+}
+
+fn read_artifact(dir: &Path, name: &str) -> Result<Option<(Manifest, Vec<u8>)>, String> {
+    let (mp, bp) = (
+        dir.join(format!("{name}.json")),
+        dir.join(format!("{name}.bpk")),
+    );
+    if !mp.exists() || !bp.exists() {
+        return Ok(None);
+    }
+    let text =
+        std::fs::read_to_string(&mp).map_err(|e| format!("cannot read {}: {e}", mp.display()))?;
+    let m = Manifest::from_json(&text).map_err(|e| format!("{}: {e}", mp.display()))?;
+    let bytes = std::fs::read(&bp).map_err(|e| format!("cannot read {}: {e}", bp.display()))?;
+    Ok(Some((m, bytes)))
+}
+
+fn write_artifact(dir: &Path, name: &str, manifest: &Manifest, bytes: &[u8]) -> Result<(), String> {
+    write_atomic(&dir.join(format!("{name}.bpk")), bytes)?;
+    write_atomic(
+        &dir.join(format!("{name}.json")),
+        manifest.to_json().as_bytes(),
+    )
+}
+
+fn run(args: Args) -> Result<(), String> {
+    let kind = ModelKind::parse(&args.model)?;
+    let device = device_for(&args.backend)?;
+    if !["all", "encoder", "policy"].contains(&args.stage.as_str()) {
+        return Err(format!(
+            "unknown stage '{}' (expected all, encoder or policy)",
+            args.stage
+        ));
+    }
+    let words = match &args.glove {
+        Some(p) => WordVectors::from_glove_text(
+            &std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?,
+            &p.display().to_string(),
+        )?,
+        None => WordVectors::builtin(),
+    };
+    let t0 = Instant::now();
+    let ids = train_ids(&args);
+    eprintln!(
+        "building {} training scenes and 20 validation scenes...",
+        ids.len()
+    );
+    let mut all_ids = ids.clone();
+    all_ids.extend(SceneId::all_in(Split::Val));
+    let worlds = build_worlds(&all_ids);
+    eprintln!("scenes ready in {:.1}s", t0.elapsed().as_secs_f64());
+
+    let encoder = match (args.stage.as_str(), read_artifact(&args.out, "encoder")?) {
+        ("encoder", _) | (_, None) => {
+            let (enc, acc, mae) = pretrain_encoder(&args, &worlds, &ids, &device)?;
+            let bytes = module_bytes(enc.clone());
+            let mut m = Manifest::new(ArtifactKind::Encoder, &bytes, enc.num_params());
+            m.encoder_val = Some((acc, mae));
+            m.training_episodes = args.encoder_frames as u64;
+            write_artifact(&args.out, "encoder", &m, &bytes)?;
+            println!(
+                "encoder: validation cell accuracy {acc:.2}%, depth MAE {mae:.3} m; saved to {}",
+                args.out.join("encoder.bpk").display()
+            );
+            enc
+        }
+        (_, Some((m, bytes))) => {
+            let enc = load_encoder(&m, &bytes, &device)?;
+            if let Some((acc, mae)) = m.encoder_val {
+                eprintln!("encoder loaded from {} (validation cell accuracy {acc:.2}%, depth MAE {mae:.3} m)", args.out.display());
+            }
+            enc
+        }
+    };
+    if args.stage == "encoder" {
+        return Ok(());
+    }
+    let encoder_sha = read_artifact(&args.out, "encoder")?
+        .map(|(m, _)| m.sha256)
+        .ok_or("encoder artifact missing after pretraining")?;
+    train_policy(
+        &args,
+        kind,
+        encoder,
+        &encoder_sha,
+        &words,
+        &worlds,
+        &ids,
+        &device,
+    )
+}
+
+/// Samples frames and their cell labels over the given scenes.
+fn encoder_dataset(
+    worlds: &HashMap<SceneId, Arc<World>>,
+    ids: &[SceneId],
+    n: usize,
+    seed: u64,
+) -> (Vec<u8>, Vec<f32>, Vec<f32>) {
+    let per = n.div_ceil(ids.len());
+    let chunks: Vec<(Vec<u8>, Vec<f32>, Vec<f32>)> = ids
+        .par_iter()
+        .enumerate()
+        .map(|(k, id)| {
+            let w = &worlds[id];
+            let mut rng = Rng::derived(seed, &[k as u64]);
+            let cells = w.start_cells();
+            let mut frame = Frame::default();
+            let (mut rgb, mut cover, mut depth) = (Vec::new(), Vec::new(), Vec::new());
+            for _ in 0..per {
+                let (col, row) = cells[rng.below(cells.len())];
+                let pose = Pose {
+                    col,
+                    row,
+                    heading: rng.below(8) as u8,
+                    horizon: rng.below(2) as u8,
+                };
+                observation_chw(&w.scene, pose, &mut frame);
+                rgb.extend_from_slice(&frame.rgb);
+                let (c, d) = cell_labels(&w.scene, &frame);
+                cover.extend(c);
+                depth.extend(d);
+            }
+            (rgb, cover, depth)
+        })
+        .collect();
+    let mut out = (Vec::new(), Vec::new(), Vec::new());
+    for (a, b, c) in chunks {
+        out.0.extend(a);
+        out.1.extend(b);
+        out.2.extend(c);
+    }
+    out
+}
+
+fn batch_tensors(
+    rgb: &[u8],
+    cover: &[f32],
+    depth: &[f32],
+    idx: &[usize],
+    device: &Device,
+) -> (Tensor<4>, Tensor<3>, Tensor<2>) {
+    let px = OBS_SIZE * OBS_SIZE * 3;
+    let cells = GRID_CELLS * GRID_CELLS;
+    let classes = ObjectClass::count();
+    let mut x = Vec::with_capacity(idx.len() * px);
+    let mut c = Vec::with_capacity(idx.len() * cells * classes);
+    let mut d = Vec::with_capacity(idx.len() * cells);
+    for &i in idx {
+        x.extend(spatial_nav::observe::rgb_to_chw(
+            &rgb[i * px..(i + 1) * px],
+            OBS_SIZE,
+        ));
+        c.extend_from_slice(&cover[i * cells * classes..(i + 1) * cells * classes]);
+        d.extend_from_slice(&depth[i * cells..(i + 1) * cells]);
+    }
+    let n = idx.len();
+    (
+        Tensor::from_data(TensorData::new(x, [n, 3, OBS_SIZE, OBS_SIZE]), device),
+        Tensor::from_data(TensorData::new(c, [n, cells, classes]), device),
+        Tensor::from_data(TensorData::new(d, [n, cells]), device),
+    )
+}
+
+/// Cell top-1 accuracy (the dominant class of each cell) in % and depth MAE in metres.
+fn encoder_accuracy(
+    enc: &Encoder,
+    rgb: &[u8],
+    cover: &[f32],
+    depth: &[f32],
+    n: usize,
+    device: &Device,
+) -> (f64, f64) {
+    let classes = ObjectClass::count();
+    let cells = GRID_CELLS * GRID_CELLS;
+    let (mut right, mut total, mut abs) = (0usize, 0usize, 0.0f64);
+    let idx: Vec<usize> = (0..n).collect();
+    for chunk in idx.chunks(64) {
+        let (x, _, _) = batch_tensors(rgb, cover, depth, chunk, device);
+        let (logits, d) = enc.predict(x);
+        let logits = logits.into_data().try_to_vec::<f32>().unwrap();
+        let d = d.into_data().try_to_vec::<f32>().unwrap();
+        for (k, &i) in chunk.iter().enumerate() {
+            for cell in 0..cells {
+                let l = &logits[(k * cells + cell) * classes..(k * cells + cell + 1) * classes];
+                let t = &cover[(i * cells + cell) * classes..(i * cells + cell + 1) * classes];
+                let am = |v: &[f32]| {
+                    (0..v.len())
+                        .max_by(|&a, &b| v[a].partial_cmp(&v[b]).unwrap())
+                        .unwrap()
+                };
+                right += (am(l) == am(t)) as usize;
+                total += 1;
+                abs += ((d[k * cells + cell] - depth[i * cells + cell])
+                    / spatial_nav::observe::DEPTH_SCALE)
+                    .abs() as f64;
+            }
+        }
+    }
+    (100.0 * right as f64 / total as f64, abs / total as f64)
+}
+
+fn pretrain_encoder(
+    args: &Args,
+    worlds: &HashMap<SceneId, Arc<World>>,
+    ids: &[SceneId],
+    device: &Device,
+) -> Result<(Encoder, f64, f64), String> {
+    let t = Instant::now();
+    eprintln!(
+        "encoder: rendering {} training frames...",
+        args.encoder_frames
+    );
+    let (rgb, cover, depth) = encoder_dataset(worlds, ids, args.encoder_frames, 11);
+    let n = rgb.len() / (OBS_SIZE * OBS_SIZE * 3);
+    let val_ids = SceneId::all_in(Split::Val);
+    let (vrgb, vcover, vdepth) = encoder_dataset(worlds, &val_ids, 1000, 12);
+    let vn = vrgb.len() / (OBS_SIZE * OBS_SIZE * 3);
+    eprintln!(
+        "encoder: {n} train / {vn} validation frames in {:.1}s",
+        t.elapsed().as_secs_f64()
+    );
+    let ad = device.clone().autodiff();
+    let mut enc = Encoder::new(&ad);
+    let mut optim = AdamConfig::new().init();
+    let batch = 32;
+    let mut rng = Rng::new(13);
+    let steps = args.encoder_epochs * n.div_ceil(batch);
+    let b = bar(
+        steps as u64,
+        "encoder [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta} {msg}",
+    );
+    let mut order: Vec<usize> = (0..n).collect();
+    for epoch in 0..args.encoder_epochs {
+        rng.shuffle(&mut order);
+        let mut epoch_loss = (0.0f64, 0usize);
+        let lr = if epoch + 1 == args.encoder_epochs {
+            3e-4
+        } else {
+            1e-3
+        };
+        for chunk in order.chunks(batch) {
+            let (x, c, d) = batch_tensors(&rgb, &cover, &depth, chunk, &ad);
+            let (logits, pd) = enc.predict(x);
+            let loss = supervision_loss(logits, pd, c, d);
+            let lv = loss.clone().into_data().try_to_vec::<f32>().unwrap()[0];
+            let grads = GradientsParams::from_grads(loss.backward(), &enc);
+            enc = optim.step(lr, enc, grads);
+            b.inc(1);
+            b.set_message(format!("loss {lv:.4}"));
+            epoch_loss = (epoch_loss.0 + lv as f64, epoch_loss.1 + 1);
+        }
+        eprintln!(
+            "encoder epoch {}: mean loss {:.4}",
+            epoch + 1,
+            epoch_loss.0 / epoch_loss.1 as f64
+        );
+    }
+    b.finish_and_clear();
+    let frozen = enc.valid();
+    let (acc, mae) = encoder_accuracy(&frozen, &vrgb, &vcover, &vdepth, vn, device);
+    eprintln!("encoder: trained in {:.1}s", t.elapsed().as_secs_f64());
+    Ok((frozen, acc, mae))
+}
+
+fn validation_subset(n: usize) -> Vec<Episode> {
+    let set = fixed_set(Split::Val).expect("committed validation set");
+    // Every k-th episode keeps all four room types and all scenes in the subset.
+    let k = (set.episodes.len() / n.max(1)).max(1);
+    set.episodes.into_iter().step_by(k).take(n).collect()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn train_policy(
+    args: &Args,
+    kind: ModelKind,
+    encoder: Encoder,
+    encoder_sha: &str,
+    words: &WordVectors,
+    worlds: &HashMap<SceneId, Arc<World>>,
+    ids: &[SceneId],
+    device: &Device,
+) -> Result<(), String> {
+    let run_dir = args
+        .run_dir
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("runs/{}-s{}", kind.name(), args.seed)));
+    std::fs::create_dir_all(&run_dir)
+        .map_err(|e| format!("cannot create {}: {e}", run_dir.display()))?;
+    let config = ModelConfig {
+        kind,
+        feature_dim: FEATURE_DIM,
+        word_dim: words.dim(),
+    };
+    let ad = device.clone().autodiff();
+    let mut policy = Policy::new(config.clone(), args.seed, &ad);
+    let mut progress = Progress::default();
+    let mut optim = AdamConfig::new()
+        .with_epsilon(1e-3)
+        .with_amsgrad(true)
+        .init();
+    if args.resume {
+        match read_artifact(&run_dir, "checkpoint")? {
+            Some((m, bytes)) => {
+                policy = load_policy(&m, &bytes, Some(kind), words.id(), &ad)?;
+                let text = std::fs::read_to_string(run_dir.join("progress.json"))
+                    .map_err(|e| format!("checkpoint without progress.json: {e}"))?;
+                progress =
+                    serde_json::from_str(&text).map_err(|e| format!("bad progress.json: {e}"))?;
+                if let Ok(ob) = std::fs::read(run_dir.join("optimizer.bpk")) {
+                    optim = optim
+                        .from_bytes(burn::tensor::Bytes::from_bytes_vec(ob))
+                        .map_err(|e| format!("bad optimizer state: {e}"))?;
+                }
+                eprintln!(
+                    "resuming at update {} ({} episodes)",
+                    progress.updates, progress.episodes
+                );
+            }
+            None => eprintln!("no checkpoint in {}: starting fresh", run_dir.display()),
+        }
+    }
+    let params = policy.num_params();
+    eprintln!("model {}: {} parameters", kind.name(), params);
+    let train_worlds: Vec<Arc<World>> = ids.iter().map(|id| worlds[id].clone()).collect();
+    // The episode stream continues where a resumed run stopped.
+    let mut sampler = TrainingSampler::new(train_worlds, args.seed ^ (progress.updates << 20));
+    let mut rng = Rng::derived(args.seed, &[0xa2c, progress.updates]);
+    let mut cache = FeatureCache::new(encoder, device.clone());
+    let val_eps = validation_subset(args.val_episodes);
+    let log_path = run_dir.join("log.jsonl");
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log_path)
+        .map_err(|e| format!("cannot open {}: {e}", log_path.display()))?;
+    let total_updates = args.episodes.div_ceil(args.envs as u64);
+    let b = bar(
+        total_updates,
+        "{msg} [{bar:30}] {pos}/{len} updates {elapsed_precise} eta {eta}",
+    );
+    b.set_position(progress.updates);
+    let started = Instant::now();
+    let elapsed_before = progress.elapsed_s;
+    let mut recent: Vec<(usize, usize)> = Vec::new();
+    let mut window_steps = 0usize;
+    let mut window_t = Instant::now();
+    let mut steps_per_s = 0.0;
+    while progress.updates < total_updates {
+        if args.max_minutes > 0.0 && started.elapsed().as_secs_f64() > args.max_minutes * 60.0 {
+            eprintln!(
+                "time limit of {} minutes reached at update {}",
+                args.max_minutes, progress.updates
+            );
+            break;
+        }
+        let (loss, stats) = a2c_loss(
+            &policy,
+            &mut cache,
+            &mut sampler,
+            words,
+            &mut rng,
+            args.envs,
+            &ad,
+        );
+        if !stats.loss.is_finite() {
+            b.abandon();
+            return Err(format!(
+                "loss became {} at update {}; the last good checkpoint is {}",
+                stats.loss,
+                progress.updates,
+                run_dir.join("checkpoint.bpk").display()
+            ));
+        }
+        let mut grads = GradientsParams::from_grads(loss.backward(), &policy);
+        let grad_norm = clip_grad_norm(&policy, &mut grads, 100.0);
+        policy = optim.step(args.lr, policy, grads);
+        progress.updates += 1;
+        progress.episodes += stats.episodes as u64;
+        progress.env_steps += stats.steps as u64;
+        window_steps += stats.steps;
+        recent.push((stats.successes, stats.episodes));
+        if recent.len() > 50 {
+            recent.remove(0);
+        }
+        if window_t.elapsed().as_secs_f64() > 5.0 {
+            steps_per_s = window_steps as f64 / window_t.elapsed().as_secs_f64();
+            window_steps = 0;
+            window_t = Instant::now();
+        }
+        let running = 100.0 * recent.iter().map(|r| r.0).sum::<usize>() as f64
+            / recent.iter().map(|r| r.1).sum::<usize>().max(1) as f64;
+        b.set_position(progress.updates);
+        if progress.updates % 50 == 0 && !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+            eprintln!(
+                "update {} | episodes {} | {:.0} env steps/s | train Success {:.1}% | last val Success {}",
+                progress.updates,
+                progress.episodes,
+                steps_per_s,
+                running,
+                progress.last_val_success.map(|v| format!("{v:.1}%")).unwrap_or("-".into())
+            );
+        }
+        b.set_message(format!(
+            "ep {} | {:.0} steps/s | train S {:.1}% | val S {}",
+            progress.episodes,
+            steps_per_s,
+            running,
+            progress
+                .last_val_success
+                .map(|v| format!("{v:.1}%"))
+                .unwrap_or("-".into())
+        ));
+        progress.elapsed_s = elapsed_before + started.elapsed().as_secs_f64();
+        let mut line = serde_json::json!({
+            "update": progress.updates, "episodes": progress.episodes, "env_steps": progress.env_steps,
+            "elapsed_s": progress.elapsed_s, "loss": stats.loss, "policy_loss": stats.policy_loss,
+            "value_loss": stats.value_loss, "entropy": stats.entropy, "train_success": 100.0 * stats.successes as f64 / stats.episodes as f64,
+            "steps_per_s": steps_per_s, "grad_norm": grad_norm, "feature_cache_mb": cache.bytes() as f64 / 1e6,
+        });
+        let is_last = progress.updates == total_updates;
+        if progress.updates % args.val_every == 0 || is_last {
+            let frozen = policy.valid();
+            let outcomes: Vec<Outcome> = run_policy_episodes(
+                &frozen,
+                &mut cache,
+                words,
+                worlds,
+                &val_eps,
+                7,
+                50,
+                device,
+                |_| {},
+            )
+            .into_iter()
+            .map(|(o, _)| o)
+            .collect();
+            let report = Report::new(kind.name(), "val-subset", &outcomes);
+            let s = report.overall.success;
+            progress.last_val_success = Some(s);
+            line["val_success"] = s.into();
+            line["val_spl"] = report.overall.spl.into();
+            let bytes = module_bytes(frozen);
+            let mut m = Manifest::new(ArtifactKind::Policy, &bytes, params);
+            m.model = Some(config.clone());
+            m.word_vectors = Some(words.id().to_string());
+            m.training_episodes = progress.episodes;
+            m.encoder_sha256 = Some(encoder_sha.to_string());
+            if progress.best_val_success.is_none_or(|b| s > b) {
+                progress.best_val_success = Some(s);
+                m.best_val_success = Some(s);
+                write_artifact(&run_dir, "best", &m, &bytes)?;
+            }
+            m.best_val_success = progress.best_val_success;
+            write_artifact(&run_dir, "checkpoint", &m, &bytes)?;
+            write_atomic(
+                &run_dir.join("optimizer.bpk"),
+                &optim
+                    .into_bytes()
+                    .map_err(|e| format!("optimizer state: {e}"))?,
+            )?;
+            write_atomic(
+                &run_dir.join("progress.json"),
+                serde_json::to_string_pretty(&progress).unwrap().as_bytes(),
+            )?;
+        }
+        writeln!(log, "{line}").map_err(|e| e.to_string())?;
+    }
+    b.finish();
+    let text = std::fs::read_to_string(&log_path).map_err(|e| e.to_string())?;
+    let svg = learning_curve_svg(&text, &format!("{} (seed {})", kind.name(), args.seed));
+    write_atomic(&run_dir.join("curve.svg"), svg.as_bytes())?;
+    // Export the best-validation checkpoint for the page.
+    let (m, bytes) = read_artifact(&run_dir, "best")?.ok_or("no validated checkpoint to export")?;
+    write_artifact(&args.out, kind.name(), &m, &bytes)?;
+    println!(
+        "trained {} for {} episodes ({} env steps) in {:.1} min; best validation Success {:.1}%; exported {}",
+        kind.name(),
+        progress.episodes,
+        progress.env_steps,
+        progress.elapsed_s / 60.0,
+        progress.best_val_success.unwrap_or(0.0),
+        args.out.join(format!("{}.bpk", kind.name())).display()
+    );
+    Ok(())
+}

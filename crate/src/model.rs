@@ -1,0 +1,903 @@
+//! The navigation policies in burn (SPEC §4): the paper's spatial attention ("ours", eqs. 2–9),
+//! SAVN's non-adaptive baseline, and the ablations. One recurrent step at a time, batched over
+//! environments; every step exposes the attention maps for the page.
+
+use crate::rng::Rng;
+use crate::rules::Action;
+use burn::module::Param;
+use burn::prelude::*;
+use burn::tensor::activation::{relu, sigmoid, softmax};
+use burn::tensor::TensorData;
+use serde::{Deserialize, Serialize};
+
+/// Cells of the 7×7 grid.
+pub const CELLS: usize = 49;
+/// Width of the joint embedding space d (SPEC §4).
+pub const EMBED: usize = 64;
+/// LSTM hidden size.
+pub const HIDDEN: usize = 512;
+/// Dropout on the normalised cell embeddings (ours) and the conv outputs (baseline).
+pub const DROPOUT: f64 = 0.25;
+
+/// Which policy (one `--model` flag).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModelKind {
+    Ours,
+    Baseline,
+    NoTarget,
+    NoAction,
+    NoMemory,
+    Beta1,
+    Mha,
+    Concat,
+}
+
+impl ModelKind {
+    pub const ALL: [ModelKind; 8] = [
+        ModelKind::Ours,
+        ModelKind::Baseline,
+        ModelKind::NoTarget,
+        ModelKind::NoAction,
+        ModelKind::NoMemory,
+        ModelKind::Beta1,
+        ModelKind::Mha,
+        ModelKind::Concat,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Ours => "ours",
+            ModelKind::Baseline => "baseline",
+            ModelKind::NoTarget => "no-target",
+            ModelKind::NoAction => "no-action",
+            ModelKind::NoMemory => "no-memory",
+            ModelKind::Beta1 => "beta1",
+            ModelKind::Mha => "mha",
+            ModelKind::Concat => "concat",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<ModelKind, String> {
+        ModelKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s.trim())
+            .ok_or_else(|| {
+                let names: Vec<&str> = ModelKind::ALL.iter().map(|k| k.name()).collect();
+                format!("unknown model '{s}' (expected one of {})", names.join(", "))
+            })
+    }
+
+    /// Which of the three attention terms of eq. 9 the model keeps (target, action, memory).
+    fn terms(self) -> [bool; 3] {
+        match self {
+            ModelKind::NoTarget => [false, true, true],
+            ModelKind::NoAction => [true, false, true],
+            ModelKind::NoMemory => [true, true, false],
+            _ => [true, true, true],
+        }
+    }
+
+    fn lstm_input(self) -> usize {
+        match self {
+            ModelKind::Concat => 3 * CELLS * EMBED,
+            ModelKind::Mha => EMBED,
+            _ => CELLS * EMBED,
+        }
+    }
+}
+
+/// Sizes the model is built for.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelConfig {
+    pub kind: ModelKind,
+    /// Channels of the encoder's 7×7 grid (d_v).
+    pub feature_dim: usize,
+    /// Word-vector width (d_g).
+    pub word_dim: usize,
+}
+
+/// A linear map initialised like SAVN's `weights_init` (uniform ±√(6/(fan_in+fan_out)), zero
+/// bias), or with normalised columns of a given norm for the actor and critic.
+#[derive(Module, Debug)]
+pub struct Dense {
+    pub weight: Param<Tensor<2>>,
+    pub bias: Param<Tensor<1>>,
+}
+
+impl Dense {
+    fn uniform(rng: &mut Rng, d_in: usize, d_out: usize, device: &Device) -> Dense {
+        let bound = (6.0 / (d_in + d_out) as f32).sqrt();
+        let w: Vec<f32> = (0..d_in * d_out)
+            .map(|_| rng.range(-bound, bound))
+            .collect();
+        Dense::from_parts(w, vec![0.0; d_out], d_in, d_out, device)
+    }
+
+    /// SAVN's `normalized_columns_initializer`: every output unit's weights have norm `std`.
+    fn normalised_columns(
+        rng: &mut Rng,
+        d_in: usize,
+        d_out: usize,
+        std: f32,
+        device: &Device,
+    ) -> Dense {
+        let mut w: Vec<f32> = (0..d_in * d_out).map(|_| gaussian(rng)).collect();
+        for o in 0..d_out {
+            let norm: f32 = (0..d_in)
+                .map(|i| w[i * d_out + o] * w[i * d_out + o])
+                .sum::<f32>()
+                .sqrt();
+            for i in 0..d_in {
+                w[i * d_out + o] *= std / norm;
+            }
+        }
+        Dense::from_parts(w, vec![0.0; d_out], d_in, d_out, device)
+    }
+
+    fn from_parts(w: Vec<f32>, b: Vec<f32>, d_in: usize, d_out: usize, device: &Device) -> Dense {
+        Dense {
+            weight: Param::from_tensor(Tensor::from_data(
+                TensorData::new(w, [d_in, d_out]),
+                device,
+            )),
+            bias: Param::from_tensor(Tensor::from_data(TensorData::new(b, [d_out]), device)),
+        }
+    }
+
+    pub fn forward<const D: usize>(&self, x: Tensor<D>) -> Tensor<D> {
+        burn::tensor::module::linear(x, self.weight.val(), Some(self.bias.val()))
+    }
+}
+
+/// Standard normal by Box–Muller from the portable stream.
+fn gaussian(rng: &mut Rng) -> f32 {
+    let u1 = rng.unit_f32().max(1e-7);
+    let u2 = rng.unit_f32();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f32::consts::PI * u2).cos()
+}
+
+/// LSTMCell(d_in, 512) with the four gates in one matmul each for input and hidden
+/// (PyTorch's gate order i, f, g, o; biases zero as SAVN sets them).
+#[derive(Module, Debug)]
+pub struct LstmCell {
+    pub w_ih: Param<Tensor<2>>,
+    pub w_hh: Param<Tensor<2>>,
+    pub bias: Param<Tensor<1>>,
+}
+
+impl LstmCell {
+    fn new(rng: &mut Rng, d_in: usize, device: &Device) -> LstmCell {
+        let k = 1.0 / (HIDDEN as f32).sqrt();
+        let w_ih: Vec<f32> = (0..d_in * 4 * HIDDEN).map(|_| rng.range(-k, k)).collect();
+        let w_hh: Vec<f32> = (0..HIDDEN * 4 * HIDDEN).map(|_| rng.range(-k, k)).collect();
+        LstmCell {
+            w_ih: Param::from_tensor(Tensor::from_data(
+                TensorData::new(w_ih, [d_in, 4 * HIDDEN]),
+                device,
+            )),
+            w_hh: Param::from_tensor(Tensor::from_data(
+                TensorData::new(w_hh, [HIDDEN, 4 * HIDDEN]),
+                device,
+            )),
+            bias: Param::from_tensor(Tensor::zeros([4 * HIDDEN], device)),
+        }
+    }
+
+    /// One step: (h, c) from input `x` [B, d_in] and the previous (h, c) [B, 512].
+    pub fn forward(&self, x: Tensor<2>, h: Tensor<2>, c: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        let gates = x.matmul(self.w_ih.val())
+            + h.matmul(self.w_hh.val())
+            + self.bias.val().unsqueeze_dim(0);
+        let mut parts = gates.chunk(4, 1).into_iter();
+        let (i, f, g, o) = (
+            parts.next().unwrap(),
+            parts.next().unwrap(),
+            parts.next().unwrap(),
+            parts.next().unwrap(),
+        );
+        let c_next = sigmoid(f) * c + sigmoid(i) * g.tanh();
+        let h_next = sigmoid(o) * c_next.clone().tanh();
+        (h_next, c_next)
+    }
+}
+
+/// The paper's attention units (eqs. 2–9), used by ours and the ablations.
+#[derive(Module, Debug)]
+pub struct SpatialAttention {
+    pub w_v: Dense,
+    /// Absent in the ablation that removes the term (so its parameters are not counted).
+    pub w_g: Option<Dense>,
+    pub w_a: Option<Dense>,
+    pub w_m: Option<Dense>,
+    /// Absent when β is fixed to 1.
+    pub w_beta: Option<Dense>,
+}
+
+/// Baseline's embedding (SAVN's non-adaptive A3C).
+#[derive(Module, Debug)]
+pub struct BaselineEmbed {
+    pub conv1: Dense,
+    pub word: Dense,
+    pub action: Dense,
+    pub conv2: Dense,
+}
+
+/// Multi-head attention ablation: 3 queries (target, action, memory) over the 49 cells.
+#[derive(Module, Debug)]
+pub struct MhaEmbed {
+    pub w_v: Dense,
+    pub w_g: Dense,
+    pub w_a: Dense,
+    pub w_m: Dense,
+    pub q: Dense,
+    pub k: Dense,
+    pub v: Dense,
+    pub out: Dense,
+}
+
+pub const MHA_HEADS: usize = 4;
+
+/// A policy: one of the embeddings, the LSTM, actor and critic.
+#[derive(Module, Debug)]
+pub struct Policy {
+    pub attention: Option<SpatialAttention>,
+    pub baseline: Option<BaselineEmbed>,
+    pub mha: Option<MhaEmbed>,
+    pub lstm: LstmCell,
+    pub actor: Dense,
+    pub critic: Dense,
+    #[module(skip)]
+    pub config: ModelConfig,
+}
+
+/// Recurrent state carried between steps.
+#[derive(Clone, Debug)]
+pub struct Recurrent {
+    pub h: Tensor<2>,
+    pub c: Tensor<2>,
+    /// The previous step's action probabilities u_a (zeros at the start, as in SAVN).
+    pub prev_probs: Tensor<2>,
+}
+
+impl Recurrent {
+    pub fn zeros(batch: usize, device: &Device) -> Recurrent {
+        Recurrent {
+            h: Tensor::zeros([batch, HIDDEN], device),
+            c: Tensor::zeros([batch, HIDDEN], device),
+            prev_probs: Tensor::zeros([batch, Action::COUNT], device),
+        }
+    }
+}
+
+/// What one step returns: the actor's logits, the critic's value, the next recurrent state and
+/// the attention maps (p, p_g, p_a, p_m over the 49 cells, β), for visualisation.
+#[derive(Clone, Debug)]
+pub struct StepOutput {
+    pub logits: Tensor<2>,
+    pub value: Tensor<2>,
+    pub state: Recurrent,
+    pub maps: AttentionMaps,
+}
+
+#[derive(Clone, Debug)]
+pub struct AttentionMaps {
+    pub p: Tensor<2>,
+    pub p_g: Tensor<2>,
+    pub p_a: Tensor<2>,
+    pub p_m: Tensor<2>,
+    pub beta: Tensor<2>,
+}
+
+/// L2-normalises over the last dimension. The ε inside the root keeps the gradient finite
+/// at zero vectors (the first step's u_a and h are zeros), where √ has an infinite slope.
+fn l2_normalise<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+    let norm = (x.clone().powf_scalar(2.0).sum_dim(D - 1) + 1e-12).sqrt();
+    x / norm
+}
+
+/// Inverted dropout with a mask drawn from the portable stream (same on every backend).
+fn dropout<const D: usize>(x: Tensor<D>, rng: Option<&mut Rng>) -> Tensor<D> {
+    let Some(rng) = rng else { return x };
+    let shape = x.shape();
+    let n = shape.num_elements();
+    let keep = 1.0 / (1.0 - DROPOUT as f32);
+    let mask: Vec<f32> = (0..n)
+        .map(|_| {
+            if rng.unit_f32() < DROPOUT as f32 {
+                0.0
+            } else {
+                keep
+            }
+        })
+        .collect();
+    let device = x.device();
+    x * Tensor::<D>::from_data(TensorData::new(mask, shape), &device)
+}
+
+/// Eqs. 3, 5, 7: cosine potential of each cell with a query: φ(i,j) = ⟨ŝ_ij, q̂⟩. `s_hat` is
+/// [B, 49, d] (normalised), `q_hat` [B, d] (normalised); returns [B, 49].
+pub fn cosine_potential(s_hat: Tensor<3>, q_hat: Tensor<2>) -> Tensor<2> {
+    let [b, n, _] = s_hat.dims();
+    s_hat.matmul(q_hat.unsqueeze_dim(2)).reshape([b, n])
+}
+
+/// Eqs. 4, 6, 8: a unit's attention distribution, softmax of its potential over the cells.
+pub fn unit_attention(phi: Tensor<2>) -> Tensor<2> {
+    softmax(phi, 1)
+}
+
+/// Eq. 9: the fused attention p ∝ p_g^β_g · p_a^β_a · p_m^β_m, computed as the softmax of the
+/// β-weighted sum of the potentials (the normalisers cancel). `phis` [B, 49] each, `beta` [B, 3];
+/// a `None` term is left out (the ablations).
+pub fn fused_attention(phis: [Option<Tensor<2>>; 3], beta: Tensor<2>) -> Tensor<2> {
+    let mut sum: Option<Tensor<2>> = None;
+    for (k, phi) in phis.into_iter().enumerate() {
+        if let Some(phi) = phi {
+            let b_k = beta.clone().narrow(1, k, 1);
+            let term = phi * b_k;
+            sum = Some(match sum {
+                Some(s) => s + term,
+                None => term,
+            });
+        }
+    }
+    softmax(sum.expect("at least one attention term"), 1)
+}
+
+/// Eq. 2: the attended embedding v̂_ij = p(i,j) · ReLU(s_ij), flattened to [B, 49·d].
+pub fn attended_embedding(p: Tensor<2>, s: Tensor<3>) -> Tensor<2> {
+    let [b, n, d] = s.dims();
+    (relu(s) * p.unsqueeze_dim(2)).reshape([b, n * d])
+}
+
+impl Policy {
+    /// A freshly initialised policy (SAVN's initialisation), deterministic from `seed`.
+    pub fn new(config: ModelConfig, seed: u64, device: &Device) -> Policy {
+        let mut rng = Rng::derived(seed, &[0x1417]);
+        let (dv, dw) = (config.feature_dim, config.word_dim);
+        let [tg, ta, tm] = config.kind.terms();
+        let attention = matches!(
+            config.kind,
+            ModelKind::Ours
+                | ModelKind::NoTarget
+                | ModelKind::NoAction
+                | ModelKind::NoMemory
+                | ModelKind::Beta1
+                | ModelKind::Concat
+        )
+        .then(|| SpatialAttention {
+            w_v: Dense::uniform(&mut rng, dv, EMBED, device),
+            w_g: tg.then(|| Dense::uniform(&mut rng, dw, EMBED, device)),
+            w_a: ta.then(|| Dense::uniform(&mut rng, Action::COUNT, EMBED, device)),
+            w_m: tm.then(|| Dense::uniform(&mut rng, HIDDEN, EMBED, device)),
+            w_beta: (config.kind != ModelKind::Beta1 && config.kind != ModelKind::Concat)
+                .then(|| Dense::uniform(&mut rng, HIDDEN, 3, device)),
+        });
+        let baseline = (config.kind == ModelKind::Baseline).then(|| BaselineEmbed {
+            conv1: Dense::uniform(&mut rng, dv, 64, device),
+            word: Dense::uniform(&mut rng, dw, 64, device),
+            action: Dense::uniform(&mut rng, Action::COUNT, 10, device),
+            conv2: Dense::uniform(&mut rng, 138, 64, device),
+        });
+        let mha = (config.kind == ModelKind::Mha).then(|| MhaEmbed {
+            w_v: Dense::uniform(&mut rng, dv, EMBED, device),
+            w_g: Dense::uniform(&mut rng, dw, EMBED, device),
+            w_a: Dense::uniform(&mut rng, Action::COUNT, EMBED, device),
+            w_m: Dense::uniform(&mut rng, HIDDEN, EMBED, device),
+            q: Dense::uniform(&mut rng, EMBED, EMBED, device),
+            k: Dense::uniform(&mut rng, EMBED, EMBED, device),
+            v: Dense::uniform(&mut rng, EMBED, EMBED, device),
+            out: Dense::uniform(&mut rng, EMBED, EMBED, device),
+        });
+        let lstm = LstmCell::new(&mut rng, config.kind.lstm_input(), device);
+        let actor = Dense::normalised_columns(&mut rng, HIDDEN, Action::COUNT, 0.01, device);
+        let critic = Dense::normalised_columns(&mut rng, HIDDEN, 1, 1.0, device);
+        Policy {
+            attention,
+            baseline,
+            mha,
+            lstm,
+            actor,
+            critic,
+            config,
+        }
+    }
+
+    /// One recurrent step. `features` [B, 49, d_v] (row-major cells), `words` [B, d_g].
+    /// `dropout_rng` is `Some` in training.
+    pub fn step(
+        &self,
+        features: Tensor<3>,
+        words: Tensor<2>,
+        state: &Recurrent,
+        mut dropout_rng: Option<&mut Rng>,
+    ) -> StepOutput {
+        let [b, _, _] = features.dims();
+        let device = features.device();
+        let (x, maps) = if let Some(att) = &self.attention {
+            let s = att.w_v.forward(features);
+            let s_hat = dropout(l2_normalise(s.clone()), dropout_rng.as_deref_mut());
+            let potential = |w: &Option<Dense>, q: Tensor<2>| {
+                w.as_ref()
+                    .map(|w| cosine_potential(s_hat.clone(), l2_normalise(w.forward(q))))
+            };
+            let phi_g = potential(&att.w_g, words);
+            let phi_a = potential(&att.w_a, state.prev_probs.clone());
+            let phi_m = potential(&att.w_m, state.h.clone());
+            let beta = match &att.w_beta {
+                Some(w) => w.forward(state.h.clone()),
+                None => Tensor::ones([b, 3], &device),
+            };
+            let p = fused_attention([phi_g.clone(), phi_a.clone(), phi_m.clone()], beta.clone());
+            // A removed unit shows as uniform attention.
+            let unit = |phi: Option<Tensor<2>>| {
+                phi.map(unit_attention)
+                    .unwrap_or_else(|| Tensor::ones([b, CELLS], &device) / CELLS as f32)
+            };
+            let (p_g, p_a, p_m) = (unit(phi_g), unit(phi_a), unit(phi_m));
+            let x = if self.config.kind == ModelKind::Concat {
+                Tensor::cat(
+                    vec![
+                        attended_embedding(p_g.clone(), s.clone()),
+                        attended_embedding(p_a.clone(), s.clone()),
+                        attended_embedding(p_m.clone(), s),
+                    ],
+                    1,
+                )
+            } else {
+                attended_embedding(p.clone(), s)
+            };
+            (
+                x,
+                AttentionMaps {
+                    p,
+                    p_g,
+                    p_a,
+                    p_m,
+                    beta,
+                },
+            )
+        } else if let Some(base) = &self.baseline {
+            let v = dropout(
+                relu(base.conv1.forward(features)),
+                dropout_rng.as_deref_mut(),
+            );
+            let w = relu(base.word.forward(words))
+                .unsqueeze_dim::<3>(1)
+                .repeat_dim(1, CELLS);
+            let a = relu(base.action.forward(state.prev_probs.clone()))
+                .unsqueeze_dim::<3>(1)
+                .repeat_dim(1, CELLS);
+            let joint = Tensor::cat(vec![v, w, a], 2);
+            let x = dropout(relu(base.conv2.forward(joint)), dropout_rng.as_deref_mut())
+                .reshape([b, CELLS * 64]);
+            let uniform = Tensor::ones([b, CELLS], &device) / CELLS as f32;
+            (
+                x,
+                AttentionMaps {
+                    p: uniform.clone(),
+                    p_g: uniform.clone(),
+                    p_a: uniform.clone(),
+                    p_m: uniform,
+                    beta: Tensor::zeros([b, 3], &device),
+                },
+            )
+        } else {
+            let mha = self.mha.as_ref().expect("one embedding per policy");
+            self.mha_embed(mha, features, words, state, dropout_rng)
+        };
+        let (h, c) = self.lstm.forward(x, state.h.clone(), state.c.clone());
+        let logits = self.actor.forward(h.clone());
+        let value = self.critic.forward(h.clone());
+        let probs = softmax(logits.clone(), 1);
+        StepOutput {
+            logits,
+            value,
+            state: Recurrent {
+                h,
+                c,
+                prev_probs: probs,
+            },
+            maps,
+        }
+    }
+
+    /// The MHA ablation: queries g, a, m attend over the cells with 4 heads; the three attended
+    /// vectors are averaged (the spatial layout is lost). p is the mean attention over queries
+    /// and heads; p_g, p_a, p_m the per-query means over heads.
+    fn mha_embed(
+        &self,
+        mha: &MhaEmbed,
+        features: Tensor<3>,
+        words: Tensor<2>,
+        state: &Recurrent,
+        dropout_rng: Option<&mut Rng>,
+    ) -> (Tensor<2>, AttentionMaps) {
+        let [b, n, _] = features.dims();
+        let s = dropout(relu(mha.w_v.forward(features)), dropout_rng);
+        let queries = Tensor::cat(
+            vec![
+                mha.w_g.forward(words).unsqueeze_dim::<3>(1),
+                mha.w_a
+                    .forward(state.prev_probs.clone())
+                    .unsqueeze_dim::<3>(1),
+                mha.w_m.forward(state.h.clone()).unsqueeze_dim::<3>(1),
+            ],
+            1,
+        );
+        let hd = EMBED / MHA_HEADS;
+        let split = |t: Tensor<3>, len: usize| t.reshape([b, len, MHA_HEADS, hd]).swap_dims(1, 2);
+        let q = split(mha.q.forward(queries), 3);
+        let k = split(mha.k.forward(s.clone()), n);
+        let v = split(mha.v.forward(s), n);
+        let scores = q.matmul(k.swap_dims(2, 3)) / (hd as f32).sqrt();
+        let weights = softmax(scores, 3); // [B, heads, 3, 49]
+        let attended = weights
+            .clone()
+            .matmul(v)
+            .swap_dims(1, 2)
+            .reshape([b, 3, EMBED]);
+        let x = mha.out.forward(attended).mean_dim(1).reshape([b, EMBED]);
+        let per_query = weights.mean_dim(1).reshape([b, 3, n]);
+        let pick = |k: usize| per_query.clone().narrow(1, k, 1).reshape([b, n]);
+        let p = per_query.clone().mean_dim(1).reshape([b, n]);
+        let device = x.device();
+        (
+            x,
+            AttentionMaps {
+                p,
+                p_g: pick(0),
+                p_a: pick(1),
+                p_m: pick(2),
+                beta: Tensor::zeros([b, 3], &device),
+            },
+        )
+    }
+}
+
+/// Parameter count of a module.
+pub fn parameter_count<M: Module>(m: &M) -> usize {
+    m.num_params()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::module::ModuleVisitor;
+
+    const DV: usize = 8;
+    const DW: usize = 5;
+
+    fn device() -> Device {
+        Device::flex()
+    }
+
+    fn random(shape: [usize; 3], seed: u64, device: &Device) -> Tensor<3> {
+        let mut rng = Rng::new(seed);
+        let n = shape.iter().product();
+        Tensor::from_data(
+            TensorData::new(
+                (0..n).map(|_| rng.range(-1.0, 1.0)).collect::<Vec<f32>>(),
+                shape,
+            ),
+            device,
+        )
+    }
+
+    fn random2(shape: [usize; 2], seed: u64, device: &Device) -> Tensor<2> {
+        random([1, shape[0], shape[1]], seed, device).reshape(shape)
+    }
+
+    fn policy(kind: ModelKind, device: &Device) -> Policy {
+        Policy::new(
+            ModelConfig {
+                kind,
+                feature_dim: DV,
+                word_dim: DW,
+            },
+            3,
+            device,
+        )
+    }
+
+    /// A state after one step, so h and u_a are not zero.
+    fn warm_state(p: &Policy, b: usize, device: &Device) -> Recurrent {
+        let out = p.step(
+            random([b, CELLS, DV], 1, device),
+            random2([b, DW], 2, device),
+            &Recurrent::zeros(b, device),
+            None,
+        );
+        out.state
+    }
+
+    fn vec2(t: Tensor<2>) -> Vec<f32> {
+        t.into_data().try_to_vec::<f32>().unwrap()
+    }
+
+    #[test]
+    fn every_attention_distribution_sums_to_one() {
+        let d = device();
+        for kind in ModelKind::ALL {
+            let p = policy(kind, &d);
+            let st = warm_state(&p, 3, &d);
+            let out = p.step(
+                random([3, CELLS, DV], 4, &d),
+                random2([3, DW], 5, &d),
+                &st,
+                None,
+            );
+            for (name, m) in [
+                ("p", out.maps.p),
+                ("p_g", out.maps.p_g),
+                ("p_a", out.maps.p_a),
+                ("p_m", out.maps.p_m),
+            ] {
+                let v = vec2(m);
+                assert_eq!(v.len(), 3 * CELLS);
+                for row in v.chunks(CELLS) {
+                    let s: f32 = row.iter().sum();
+                    assert!((s - 1.0).abs() < 1e-5, "{} {name} sums to {s}", kind.name());
+                    assert!(row.iter().all(|&x| x >= 0.0));
+                }
+            }
+            let probs = vec2(softmax(out.logits, 1));
+            for row in probs.chunks(Action::COUNT) {
+                assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn fused_p_is_the_normalised_product_of_eq9() {
+        let d = device();
+        let p = policy(ModelKind::Ours, &d);
+        let st = warm_state(&p, 2, &d);
+        let out = p.step(
+            random([2, CELLS, DV], 6, &d),
+            random2([2, DW], 7, &d),
+            &st,
+            None,
+        );
+        let (pf, pg, pa, pm, beta) = (
+            vec2(out.maps.p),
+            vec2(out.maps.p_g),
+            vec2(out.maps.p_a),
+            vec2(out.maps.p_m),
+            vec2(out.maps.beta),
+        );
+        for b in 0..2 {
+            let (bg, ba, bm) = (
+                beta[b * 3] as f64,
+                beta[b * 3 + 1] as f64,
+                beta[b * 3 + 2] as f64,
+            );
+            let prod: Vec<f64> = (0..CELLS)
+                .map(|i| {
+                    (pg[b * CELLS + i] as f64).powf(bg)
+                        * (pa[b * CELLS + i] as f64).powf(ba)
+                        * (pm[b * CELLS + i] as f64).powf(bm)
+                })
+                .collect();
+            let z: f64 = prod.iter().sum();
+            for i in 0..CELLS {
+                let want = prod[i] / z;
+                assert!(
+                    (pf[b * CELLS + i] as f64 - want).abs() < 1e-5,
+                    "cell {i}: {} vs {want}",
+                    pf[b * CELLS + i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn each_ablation_removes_exactly_its_term() {
+        let d = device();
+        let feats = random([2, CELLS, DV], 8, &d);
+        let words = random2([2, DW], 9, &d);
+        for kind in [
+            ModelKind::NoTarget,
+            ModelKind::NoAction,
+            ModelKind::NoMemory,
+            ModelKind::Beta1,
+            ModelKind::Ours,
+        ] {
+            let p = policy(kind, &d);
+            let st = warm_state(&p, 2, &d);
+            let out = p.step(feats.clone(), words.clone(), &st, None);
+            let att = p.attention.as_ref().unwrap();
+            // Recompute eq. 9 by hand with exactly the terms this model should keep.
+            let keep = kind.terms();
+            assert_eq!(
+                [att.w_g.is_some(), att.w_a.is_some(), att.w_m.is_some()],
+                keep,
+                "{}: parameters of a removed term",
+                kind.name()
+            );
+            let s_hat = l2_normalise(att.w_v.forward(feats.clone()));
+            let phi = |w: &Option<Dense>, q: Tensor<2>| {
+                w.as_ref()
+                    .map(|w| cosine_potential(s_hat.clone(), l2_normalise(w.forward(q))))
+            };
+            let (phi_g, phi_a, phi_m) = (
+                phi(&att.w_g, words.clone()),
+                phi(&att.w_a, st.prev_probs.clone()),
+                phi(&att.w_m, st.h.clone()),
+            );
+            let beta = match &att.w_beta {
+                Some(w) => w.forward(st.h.clone()),
+                None => Tensor::ones([2, 3], &d),
+            };
+            let want = fused_attention([phi_g, phi_a, phi_m], beta.clone());
+            let (got, want) = (vec2(out.maps.p.clone()), vec2(want));
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() < 1e-6, "{}", kind.name());
+            }
+            if kind == ModelKind::Beta1 {
+                assert!(vec2(out.maps.beta).iter().all(|&b| b == 1.0));
+            }
+            // The removed input no longer moves p.
+            let changed = match kind {
+                ModelKind::NoTarget => {
+                    p.step(feats.clone(), random2([2, DW], 99, &d), &st, None)
+                        .maps
+                        .p
+                }
+                ModelKind::NoAction => {
+                    p.step(
+                        feats.clone(),
+                        words.clone(),
+                        &Recurrent {
+                            prev_probs: random2([2, 6], 98, &d),
+                            ..st.clone()
+                        },
+                        None,
+                    )
+                    .maps
+                    .p
+                }
+                _ => continue,
+            };
+            assert_eq!(
+                vec2(changed),
+                got,
+                "{} still depends on its removed input",
+                kind.name()
+            );
+        }
+        // ...while ours depends on all three.
+        let p = policy(ModelKind::Ours, &d);
+        let st = warm_state(&p, 2, &d);
+        let base = vec2(p.step(feats.clone(), words.clone(), &st, None).maps.p);
+        assert_ne!(
+            vec2(
+                p.step(feats.clone(), random2([2, DW], 99, &d), &st, None)
+                    .maps
+                    .p
+            ),
+            base
+        );
+        assert_ne!(
+            vec2(
+                p.step(
+                    feats.clone(),
+                    words.clone(),
+                    &Recurrent {
+                        prev_probs: random2([2, 6], 98, &d),
+                        ..st.clone()
+                    },
+                    None
+                )
+                .maps
+                .p
+            ),
+            base
+        );
+    }
+
+    struct GradCheck<'a> {
+        grads: &'a burn::optim::GradientsParams,
+        zero: Vec<String>,
+        total: usize,
+    }
+
+    impl ModuleVisitor for GradCheck<'_> {
+        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+            self.total += 1;
+            let nonzero = self
+                .grads
+                .get::<D>(p.id)
+                .map(|g| g.abs().sum().into_scalar::<f32>() > 0.0)
+                .unwrap_or(false);
+            if !nonzero {
+                self.zero.push(format!("{:?} {:?}", p.id, p.val().dims()));
+            }
+        }
+    }
+
+    #[test]
+    fn every_parameter_receives_a_gradient() {
+        let d = device().autodiff();
+        for kind in ModelKind::ALL {
+            let p = policy(kind, &d);
+            let mut rng = Rng::new(1);
+            let mut st = Recurrent::zeros(2, &d);
+            let mut loss: Option<Tensor<1>> = None;
+            for t in 0..3 {
+                let out = p.step(
+                    random([2, CELLS, DV], 10 + t, &d),
+                    random2([2, DW], 20, &d),
+                    &st,
+                    Some(&mut rng),
+                );
+                let term =
+                    out.logits.clone().narrow(1, t as usize, 1).sum() + out.value.clone().sum();
+                loss = Some(match loss {
+                    Some(l) => l + term,
+                    None => term,
+                });
+                st = out.state;
+            }
+            let grads = burn::optim::GradientsParams::from_grads(loss.unwrap().backward(), &p);
+            let mut check = GradCheck {
+                grads: &grads,
+                zero: Vec::new(),
+                total: 0,
+            };
+            p.visit(&mut check);
+            assert!(check.total > 0);
+            assert!(
+                check.zero.is_empty(),
+                "{}: no gradient for {:?}",
+                kind.name(),
+                check.zero
+            );
+        }
+    }
+
+    #[test]
+    fn save_then_load_reproduces_outputs_bit_for_bit() {
+        let d = device();
+        for kind in [ModelKind::Ours, ModelKind::Baseline, ModelKind::Mha] {
+            let p = policy(kind, &d);
+            let bytes = crate::artifacts::module_bytes(p.clone());
+            let record =
+                burn::store::ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+                    .unwrap();
+            let q = Policy::new(p.config.clone(), 12345, &d)
+                .try_load_record(record)
+                .unwrap();
+            let st = warm_state(&p, 2, &d);
+            let (a, b) = (
+                p.step(
+                    random([2, CELLS, DV], 30, &d),
+                    random2([2, DW], 31, &d),
+                    &st,
+                    None,
+                ),
+                q.step(
+                    random([2, CELLS, DV], 30, &d),
+                    random2([2, DW], 31, &d),
+                    &st,
+                    None,
+                ),
+            );
+            let bits = |t: Tensor<2>| vec2(t).iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+            assert_eq!(bits(a.logits), bits(b.logits), "{}", kind.name());
+            assert_eq!(bits(a.value), bits(b.value));
+            assert_eq!(bits(a.maps.p), bits(b.maps.p));
+        }
+    }
+
+    #[test]
+    fn parameter_counts() {
+        let d = device();
+        let count = |kind| policy(kind, &d).num_params();
+        // LSTMCell(3136, 512) alone is 4·512·(3136 + 512) + 4·512 = 7,473,152.
+        assert!(count(ModelKind::Ours) > 7_473_152);
+        assert!(count(ModelKind::Concat) > 2 * count(ModelKind::Ours));
+        assert!(count(ModelKind::Mha) < count(ModelKind::Ours) / 2);
+    }
+}

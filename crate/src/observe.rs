@@ -1,0 +1,87 @@
+//! What the agent's encoder sees and what supervises it: the egocentric RGB frame as a CHW
+//! tensor, and per-cell labels of the 7×7 grid (class coverage and depth) taken from the
+//! renderer's instance and depth buffers.
+
+use crate::catalog::ObjectClass;
+use crate::render::{render, Channels, Frame};
+use crate::rules::Pose;
+use crate::scene::Scene;
+
+/// The grid side n_v of the paper's top convolutional map.
+pub const GRID_CELLS: usize = 7;
+/// Observation side: 7 cells of 16 pixels, the encoder halving it four times.
+pub const OBS_SIZE: usize = 112;
+pub const CELL_PIXELS: usize = OBS_SIZE / GRID_CELLS;
+/// Depth is scaled by this before regression (most rooms are within 8 m).
+pub const DEPTH_SCALE: f32 = 0.2;
+
+/// Renders the agent's view and returns it as CHW floats, roughly zero-mean unit-range.
+pub fn observation_chw(scene: &Scene, pose: Pose, frame: &mut Frame) -> Vec<f32> {
+    render(scene, &pose.camera(), OBS_SIZE, Channels::All, frame);
+    rgb_to_chw(&frame.rgb, OBS_SIZE)
+}
+
+/// HWC bytes to CHW floats in [-1, 1].
+pub fn rgb_to_chw(rgb: &[u8], size: usize) -> Vec<f32> {
+    let n = size * size;
+    let mut out = vec![0.0; 3 * n];
+    for i in 0..n {
+        for c in 0..3 {
+            out[c * n + i] = rgb[i * 3 + c] as f32 * (2.0 / 255.0) - 1.0;
+        }
+    }
+    out
+}
+
+/// Per-cell supervision: the fraction of each cell's pixels covered by each class
+/// (`[49 × classes]`, row-major cells) and each cell's mean depth scaled by `DEPTH_SCALE`.
+pub fn cell_labels(scene: &Scene, frame: &Frame) -> (Vec<f32>, Vec<f32>) {
+    let classes = ObjectClass::count();
+    let cells = GRID_CELLS * GRID_CELLS;
+    let mut cover = vec![0.0f32; cells * classes];
+    let mut depth = vec![0.0f32; cells];
+    let per_cell = (CELL_PIXELS * CELL_PIXELS) as f32;
+    for y in 0..OBS_SIZE {
+        for x in 0..OBS_SIZE {
+            let cell = (y / CELL_PIXELS) * GRID_CELLS + x / CELL_PIXELS;
+            let i = y * OBS_SIZE + x;
+            if let Some(inst) = scene.instance(frame.instance[i]) {
+                cover[cell * classes + inst.class.id()] += 1.0 / per_cell;
+            }
+            depth[cell] += frame.depth[i] * DEPTH_SCALE / per_cell;
+        }
+    }
+    (cover, depth)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Split;
+
+    #[test]
+    fn labels_cover_every_pixel_once() {
+        let w = &crate::testutil::worlds(Split::Test)[0];
+        let (col, row) = w.start_cells()[10];
+        let mut frame = Frame::default();
+        let x = observation_chw(
+            &w.scene,
+            Pose {
+                col,
+                row,
+                heading: 3,
+                horizon: 1,
+            },
+            &mut frame,
+        );
+        assert_eq!(x.len(), 3 * OBS_SIZE * OBS_SIZE);
+        assert!(x.iter().all(|v| (-1.0..=1.0).contains(v)));
+        let (cover, depth) = cell_labels(&w.scene, &frame);
+        let classes = ObjectClass::count();
+        for cell in 0..GRID_CELLS * GRID_CELLS {
+            let s: f32 = cover[cell * classes..(cell + 1) * classes].iter().sum();
+            assert!((s - 1.0).abs() < 1e-4, "cell {cell} coverage sums to {s}");
+            assert!(depth[cell] > 0.0);
+        }
+    }
+}

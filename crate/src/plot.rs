@@ -1,0 +1,114 @@
+//! Small SVG line plots (learning curves), written by hand so they need no plotting crate.
+
+/// Learning curve from a training JSONL log: running training Success (mean over 50 updates) and
+/// validation Success against episodes.
+pub fn learning_curve_svg(jsonl: &str, title: &str) -> String {
+    let mut train: Vec<(f64, f64)> = Vec::new();
+    let mut val: Vec<(f64, f64)> = Vec::new();
+    let mut window: Vec<f64> = Vec::new();
+    for line in jsonl.lines() {
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else {
+            continue;
+        };
+        let Some(ep) = v["episodes"].as_f64() else {
+            continue;
+        };
+        if let Some(s) = v["train_success"].as_f64() {
+            window.push(s);
+            if window.len() > 50 {
+                window.remove(0);
+            }
+            train.push((ep, window.iter().sum::<f64>() / window.len() as f64));
+        }
+        if let Some(s) = v["val_success"].as_f64() {
+            val.push((ep, s));
+        }
+    }
+    line_plot(
+        title,
+        "training episodes",
+        "Success (%)",
+        &[
+            ("train (running mean)", "#1f77b4", &train),
+            ("validation", "#d62728", &val),
+        ],
+    )
+}
+
+/// One named, coloured series of (x, y) points.
+pub type Series<'a> = (&'a str, &'a str, &'a [(f64, f64)]);
+
+/// A line plot of named series; y from 0 to the data's maximum (at least 10).
+pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
+    let (w, h, ml, mr, mt, mb) = (720.0, 420.0, 60.0, 20.0, 40.0, 50.0);
+    let xmax = series
+        .iter()
+        .flat_map(|s| s.2.iter().map(|p| p.0))
+        .fold(1.0f64, f64::max);
+    let ymax = series
+        .iter()
+        .flat_map(|s| s.2.iter().map(|p| p.1))
+        .fold(10.0f64, f64::max)
+        * 1.05;
+    let px = |x: f64| ml + (w - ml - mr) * x / xmax;
+    let py = |y: f64| h - mb - (h - mt - mb) * y / ymax;
+    let mut svg = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
+    svg += &format!(
+        "<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">{}</text>\n",
+        w / 2.0,
+        xml(title)
+    );
+    for k in 0..=5 {
+        let y = ymax * k as f64 / 5.0;
+        svg += &format!("<line x1=\"{ml}\" x2=\"{}\" y1=\"{:.1}\" y2=\"{:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{:.0}</text>\n", w - mr, py(y), py(y), ml - 6.0, py(y) + 4.0, y);
+        let x = xmax * k as f64 / 5.0;
+        svg += &format!(
+            "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{:.0}</text>\n",
+            px(x),
+            h - mb + 18.0,
+            x
+        );
+    }
+    svg += &format!(
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
+        w / 2.0,
+        h - 10.0,
+        xml(xlabel)
+    );
+    svg += &format!("<text x=\"16\" y=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 16 {})\">{}</text>\n", h / 2.0, h / 2.0, xml(ylabel));
+    for (k, (name, colour, pts)) in series.iter().enumerate() {
+        if !pts.is_empty() {
+            let d: Vec<String> = pts
+                .iter()
+                .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y)))
+                .collect();
+            svg += &format!(
+                "<polyline fill=\"none\" stroke=\"{colour}\" stroke-width=\"2\" points=\"{}\"/>\n",
+                d.join(" ")
+            );
+        }
+        let ly = mt + 8.0 + 16.0 * k as f64;
+        svg += &format!("<line x1=\"{}\" x2=\"{}\" y1=\"{ly}\" y2=\"{ly}\" stroke=\"{colour}\" stroke-width=\"3\"/><text x=\"{}\" y=\"{}\">{}</text>\n", ml + 10.0, ml + 30.0, ml + 36.0, ly + 4.0, xml(name));
+    }
+    svg + "</svg>\n"
+}
+
+fn xml(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn curve_has_both_series() {
+        let log = "{\"episodes\":12,\"train_success\":10.0}\n{\"episodes\":24,\"train_success\":20.0,\"val_success\":15.0}\n";
+        let svg = learning_curve_svg(log, "t & <x>");
+        assert!(svg.starts_with("<svg"));
+        assert_eq!(svg.matches("<polyline").count(), 2);
+        assert!(svg.contains("t &amp; &lt;x&gt;"));
+    }
+}
