@@ -43,8 +43,30 @@ if out=$(cargo run --release --quiet --bin eval -- --episodes target/bad_episode
 fi
 echo "$out" | grep -q "malformed episode file" || { echo "unexpected error text: $out" >&2; exit 1; }
 
+step "training and model evaluation end to end (tiny budget)"
+smoke=target/smoke
+rm -rf "$smoke" && mkdir -p "$smoke/weights"
+cp web/weights/encoder.json web/weights/encoder.bpk "$smoke/weights/"
+train() { cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2 --val-episodes 8 \
+  --out "$smoke/weights" --run-dir "$smoke/run" "$@"; }
+train --episodes 24
+test -s "$smoke/run/curve.svg" && test -s "$smoke/weights/ours.bpk" && test "$(wc -l < "$smoke/run/log.jsonl")" -eq 2
+# A resumed run continues from the checkpoint instead of starting over.
+resumed=$(train --episodes 48 --resume 2>&1)
+echo "$resumed" | grep -q "resuming at update 2" || { echo "resume did not continue: $resumed" >&2; exit 1; }
+test "$(wc -l < "$smoke/run/log.jsonl")" -eq 4
+cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/ours.json" --split test --sample 20 --json "$smoke/eval.json" >/dev/null
+node -e 'const r = require(process.argv[1]); if (r.episodes !== 20 || r.agent !== "ours") process.exit(1)' "$PWD/$smoke/eval.json"
+# Wrong model, corrupt and truncated weights are refused with a message naming the problem.
+expect_error() { local want=$1; shift; if out=$("$@" 2>&1); then echo "accepted: $*" >&2; exit 1; fi
+  echo "$out" | grep -q "$want" || { echo "expected '$want' in: $out" >&2; exit 1; }; }
+expect_error "weights are for model 'ours', not 'baseline'" \
+  cargo run --release --quiet --bin eval -- --agent model --model baseline --weights "$smoke/weights/ours.json" --sample 4
+head -c 1000 "$smoke/weights/ours.bpk" > "$smoke/weights/cut.bpk" && cp "$smoke/weights/ours.json" "$smoke/weights/cut.json"
+expect_error "corrupt or truncated" cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/cut.json" --sample 4
+
 step "wasm: build, pixels identical to native, render speed under Node"
-cargo build --release --lib --target wasm32-unknown-unknown
+cargo build --release --lib --target wasm32-unknown-unknown --no-default-features
 expected=$(cargo run --release --quiet --bin bench -- --checksum 64)
 node tests/wasm_render.mjs target/wasm32-unknown-unknown/release/spatial_nav.wasm "$expected" 1
 

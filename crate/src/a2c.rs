@@ -123,6 +123,25 @@ fn word_batch(words: &WordVectors, targets: &[ObjectClass], device: &Device) -> 
     tensor2(v, [targets.len(), words.dim()], device)
 }
 
+/// Features [B, 49, d_v] of each task's current state.
+fn features_at(
+    cache: &mut FeatureCache,
+    tasks: &[(Arc<World>, Episode)],
+    states: &[StateId],
+    device: &Device,
+) -> Tensor<3> {
+    let reqs: Vec<(&Arc<World>, StateId)> = tasks
+        .iter()
+        .zip(states)
+        .map(|((w, _), &s)| (w, s))
+        .collect();
+    tensor3(
+        cache.gather(&reqs),
+        [tasks.len(), CELLS, FEATURE_DIM],
+        device,
+    )
+}
+
 /// Statistics of one A2C update.
 #[derive(Clone, Debug, Default)]
 pub struct UpdateStats {
@@ -170,12 +189,7 @@ pub fn a2c_loss(
         if !alive.iter().any(|&a| a) {
             break;
         }
-        let reqs: Vec<(&Arc<World>, StateId)> = tasks
-            .iter()
-            .zip(&states)
-            .map(|((w, _), &s)| (w, s))
-            .collect();
-        let feats = tensor3(cache.gather(&reqs), [n_envs, CELLS, FEATURE_DIM], device);
+        let feats = features_at(cache, &tasks, &states, device);
         let out = policy.step(feats, word.clone(), &recurrent, Some(rng));
         let logp = log_softmax(out.logits.clone(), 1);
         let probs = softmax(out.logits, 1);
@@ -228,12 +242,7 @@ pub fn a2c_loss(
     }
     // Bootstrap episodes cut by the cap with the critic's value of their last state (SAVN).
     let bootstrap: Vec<f32> = {
-        let reqs: Vec<(&Arc<World>, StateId)> = tasks
-            .iter()
-            .zip(&states)
-            .map(|((w, _), &s)| (w, s))
-            .collect();
-        let feats = tensor3(cache.gather(&reqs), [n_envs, CELLS, FEATURE_DIM], device);
+        let feats = features_at(cache, &tasks, &states, device);
         let out = policy.step(feats, word, &recurrent, None);
         let v = to_vec(out.value);
         (0..n_envs)
@@ -451,4 +460,113 @@ pub fn clip_grad_norm<M: burn::module::Module>(
         });
     }
     norm
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agents::{run_episode, RandomAgent};
+    use crate::artifacts::{load_encoder, Manifest};
+    use crate::episodes::scene_episodes;
+    use crate::model::{ModelConfig, ModelKind};
+    use burn::optim::{AdamConfig, GradientsParams};
+
+    fn shipped_encoder(device: &Device) -> Encoder {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
+        let m = Manifest::from_json(&std::fs::read_to_string(dir.join("encoder.json")).unwrap())
+            .unwrap();
+        load_encoder(&m, &std::fs::read(dir.join("encoder.bpk")).unwrap(), device).unwrap()
+    }
+
+    #[test]
+    fn sampling_follows_the_probabilities() {
+        let mut rng = Rng::new(4);
+        let probs = [0.1, 0.0, 0.6, 0.3, 0.0, 0.0];
+        let mut counts = [0usize; 6];
+        for _ in 0..10_000 {
+            counts[sample_action(&probs, &mut rng)] += 1;
+        }
+        assert_eq!(counts[1] + counts[4] + counts[5], 0);
+        assert!(
+            (counts[2] as f64 / 10_000.0 - 0.6).abs() < 0.02,
+            "{counts:?}"
+        );
+    }
+
+    /// A short A2C run on a few episodes of a training scene learns them: it beats the Random
+    /// agent's Success on the same episodes by a wide margin. This exercises the whole update
+    /// (features, attention, BPTT, returns, signs of the loss, optimiser).
+    #[test]
+    fn short_training_beats_random_on_its_episodes() {
+        let device = Device::flex();
+        let ad = device.clone().autodiff();
+        let world = Arc::new(World::generate(SceneId {
+            room: crate::catalog::RoomType::Bathroom,
+            index: 1,
+        }));
+        // One episode per target class, each a few actions long.
+        let mut tasks: Vec<Episode> = Vec::new();
+        for e in scene_episodes(&world, 77, 400) {
+            if (3..=4).contains(&e.optimal) && !tasks.iter().any(|t| t.target == e.target) {
+                tasks.push(e);
+            }
+        }
+        assert!(tasks.len() >= 3, "{tasks:?}");
+        let words = WordVectors::builtin();
+        let config = ModelConfig {
+            kind: ModelKind::Ours,
+            feature_dim: FEATURE_DIM,
+            word_dim: words.dim(),
+        };
+        let mut policy = Policy::new(config, 1, &ad);
+        let mut optim = AdamConfig::new()
+            .with_epsilon(1e-3)
+            .with_amsgrad(true)
+            .init();
+        let mut cache = FeatureCache::new(shipped_encoder(&device), device.clone());
+        let mut sampler =
+            TrainingSampler::cycling(tasks.iter().map(|e| (world.clone(), e.clone())).collect());
+        let mut rng = Rng::new(3);
+        for _ in 0..100 {
+            let (loss, _) = a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
+            let mut grads = GradientsParams::from_grads(loss.backward(), &policy);
+            clip_grad_norm(&policy, &mut grads, 100.0);
+            policy = optim.step(5e-4, policy, grads);
+        }
+        let episodes: Vec<Episode> = tasks
+            .iter()
+            .flat_map(|e| std::iter::repeat_n(e.clone(), 50))
+            .collect();
+        let map: HashMap<SceneId, Arc<World>> =
+            [(world.scene.id, world.clone())].into_iter().collect();
+        let trained = run_policy_episodes(
+            &policy.valid(),
+            &mut cache,
+            &words,
+            &map,
+            &episodes,
+            5,
+            50,
+            &device,
+            |_| {},
+        );
+        let ours = trained.iter().filter(|(o, _)| o.success).count();
+        let random = episodes
+            .iter()
+            .enumerate()
+            .filter(|(i, e)| {
+                run_episode(&world, &mut RandomAgent::new(), e, episode_seed(5, *i))
+                    .unwrap()
+                    .0
+                    .success
+            })
+            .count();
+        // Random's count over 200 trials has a standard deviation of about sqrt(14) = 3.7: a
+        // margin of 8 is over two of them (the run is seeded, so the outcome is fixed).
+        assert!(
+            ours >= random + 8,
+            "trained {ours} vs random {random} successes out of {}",
+            episodes.len()
+        );
+    }
 }

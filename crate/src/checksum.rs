@@ -16,13 +16,17 @@ pub fn checksum_worlds() -> Vec<World> {
         .collect()
 }
 
-/// `count` poses drawn from a fixed stream over the worlds' start cells, both horizons.
-pub fn checksum_poses(worlds: &[World], count: usize) -> Vec<(usize, Pose)> {
+/// `count` poses drawn from a fixed stream over the worlds' start cells, both horizons (also
+/// the pose mix the render benchmark times).
+pub fn checksum_poses<W: std::borrow::Borrow<World>>(
+    worlds: &[W],
+    count: usize,
+) -> Vec<(usize, Pose)> {
     let mut rng = Rng::new(0xc0ffee);
     (0..count)
         .map(|_| {
             let w = rng.below(worlds.len());
-            let cells = worlds[w].start_cells();
+            let cells = worlds[w].borrow().start_cells();
             let (col, row) = cells[rng.below(cells.len())];
             (
                 w,

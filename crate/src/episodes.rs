@@ -285,6 +285,9 @@ pub struct TrainingSampler {
     rng: Rng,
     worlds: Vec<std::sync::Arc<World>>,
     caches: Vec<Vec<Option<Vec<u32>>>>,
+    /// When set, cycles through these episodes instead of sampling (tests, curricula).
+    fixed: Vec<(std::sync::Arc<World>, Episode)>,
+    next_fixed: usize,
 }
 
 impl TrainingSampler {
@@ -298,11 +301,34 @@ impl TrainingSampler {
             rng: Rng::derived(seed, &[0x7a1]),
             worlds,
             caches: vec![Vec::new(); n],
+            fixed: Vec::new(),
+            next_fixed: 0,
+        }
+    }
+
+    /// A sampler that cycles through a fixed list of episodes.
+    pub fn cycling(episodes: Vec<(std::sync::Arc<World>, Episode)>) -> TrainingSampler {
+        assert!(
+            !episodes.is_empty(),
+            "the training sampler needs at least one episode"
+        );
+        let worlds = vec![episodes[0].0.clone()];
+        TrainingSampler {
+            rng: Rng::new(0),
+            worlds,
+            caches: vec![Vec::new()],
+            fixed: episodes,
+            next_fixed: 0,
         }
     }
 
     /// A room type uniformly, then a scene of it uniformly, then an episode in it.
     pub fn sample(&mut self) -> (std::sync::Arc<World>, Episode) {
+        if !self.fixed.is_empty() {
+            let k = self.next_fixed % self.fixed.len();
+            self.next_fixed += 1;
+            return self.fixed[k].clone();
+        }
         let rooms: Vec<RoomType> = {
             let mut r: Vec<RoomType> = self.worlds.iter().map(|w| w.scene.id.room).collect();
             r.sort();

@@ -45,10 +45,13 @@ pub(crate) mod testutil {
         })
     }
 }
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
 pub mod a2c;
+#[cfg(feature = "learn")]
 pub mod artifacts;
+#[cfg(feature = "learn")]
 pub mod encoder;
+#[cfg(feature = "learn")]
 pub mod model;
 pub mod observe;
 pub mod plot;

@@ -345,10 +345,18 @@ pub fn fused_attention(phis: [Option<Tensor<2>>; 3], beta: Tensor<2>) -> Tensor<
     softmax(sum.expect("at least one attention term"), 1)
 }
 
-/// Eq. 2: the attended embedding v̂_ij = p(i,j) · ReLU(s_ij), flattened to [B, 49·d].
+/// Scale of the attended embedding: n_v² = 49, so that uniform attention passes ReLU(s)
+/// unchanged. Eq. 2 as written feeds p · ReLU(s), about 1/49 of ReLU(s), into an LSTM initialised
+/// for unit-scale inputs; at our budget (~1% of the paper's episodes) such a policy never came
+/// to depend on the image (a run of 30k episodes ended at Random's Success, entropy ≈ ln 6).
+/// The factor is a reparametrisation of W_ih (the same function class), not a new term.
+pub const ATTENDED_SCALE: f32 = CELLS as f32;
+
+/// Eq. 2: the attended embedding v̂_ij = p(i,j) · ReLU(s_ij), flattened to [B, 49·d] (times
+/// `ATTENDED_SCALE`).
 pub fn attended_embedding(p: Tensor<2>, s: Tensor<3>) -> Tensor<2> {
     let [b, n, d] = s.dims();
-    (relu(s) * p.unsqueeze_dim(2)).reshape([b, n * d])
+    (relu(s) * p.unsqueeze_dim(2) * ATTENDED_SCALE).reshape([b, n * d])
 }
 
 impl Policy {

@@ -45,27 +45,6 @@ struct Args {
     checksum: Option<u32>,
 }
 
-/// Poses spread over every test scene: the mix a policy sees.
-fn sample_poses(worlds: &[Arc<World>], n: usize) -> Vec<(usize, Pose)> {
-    let mut rng = Rng::new(17);
-    (0..n)
-        .map(|_| {
-            let w = rng.below(worlds.len());
-            let cells = worlds[w].start_cells();
-            let (col, row) = cells[rng.below(cells.len())];
-            (
-                w,
-                Pose {
-                    col,
-                    row,
-                    heading: rng.below(8) as u8,
-                    horizon: rng.below(2) as u8,
-                },
-            )
-        })
-        .collect()
-}
-
 fn render_fps(worlds: &[Arc<World>], poses: &[(usize, Pose)], size: usize, seconds: f64) -> f64 {
     let mut frame = Frame::new(size);
     let start = Instant::now();
@@ -217,7 +196,7 @@ fn main() {
         .iter()
         .map(|&id| Arc::new(World::generate(id)))
         .collect();
-    let poses = sample_poses(&worlds, 2000);
+    let poses = checksum_poses(&worlds, 2000);
     let mut figures: BTreeMap<&str, f64> = BTreeMap::new();
     figures.insert(
         "render_fps_128",

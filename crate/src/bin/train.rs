@@ -44,10 +44,10 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Training budget in episodes (12 per A2C update).
-    #[arg(long, default_value_t = 36_000)]
+    #[arg(long, default_value_t = 30_000)]
     episodes: u64,
     /// Stop after this many minutes of policy training even if the budget is not spent (0 = no limit).
-    #[arg(long, default_value_t = 85.0)]
+    #[arg(long, default_value_t = 64.0)]
     max_minutes: f64,
     /// What to run: all (encoder if missing, then policy), encoder, or policy.
     #[arg(long, default_value = "all")]
@@ -67,8 +67,9 @@ struct Args {
     /// Synchronous environments per update.
     #[arg(long, default_value_t = 12)]
     envs: usize,
-    /// Adam learning rate (SAVN: 1e-4).
-    #[arg(long, default_value_t = 1e-4)]
+    /// Adam learning rate. SAVN uses 1e-4 over millions of episodes; our default budget is
+    /// ~100x smaller, and at 1e-4 the policy's entropy had barely moved after 6k episodes.
+    #[arg(long, default_value_t = 5e-4)]
     lr: f64,
     /// Validate every this many updates.
     #[arg(long, default_value_t = 250)]
