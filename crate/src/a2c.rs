@@ -414,6 +414,42 @@ pub fn synthetic_loss(
     total / n_envs as f32
 }
 
+/// SAVN's optimiser: Adam with amsgrad and ε 1e-3.
+pub fn savn_adam() -> burn::optim::ModuleOptimizer {
+    burn::optim::AdamConfig::new()
+        .with_epsilon(1e-3)
+        .with_amsgrad(true)
+        .init()
+}
+
+/// SAVN's gradient-norm bound.
+pub const MAX_GRAD_NORM: f32 = 100.0;
+
+/// One optimiser step on `loss`: backward, global gradient-norm clipping, Adam. Returns the
+/// updated policy and the gradient norm before clipping.
+pub fn apply_update(
+    policy: Policy,
+    optim: &mut burn::optim::ModuleOptimizer,
+    loss: Tensor<1>,
+    lr: f64,
+) -> (Policy, f32) {
+    let mut grads = burn::optim::GradientsParams::from_grads(loss.backward(), &policy);
+    let norm = clip_grad_norm(&policy, &mut grads, MAX_GRAD_NORM);
+    (optim.step(lr, policy, grads), norm)
+}
+
+/// The compute device of a backend name (`flex` or `ndarray`).
+pub fn backend_device(name: &str) -> Result<Device, String> {
+    match name {
+        "flex" => Ok(Device::flex()),
+        #[allow(deprecated)]
+        "ndarray" => Ok(Device::ndarray()),
+        other => Err(format!(
+            "unknown backend '{other}' (expected flex or ndarray)"
+        )),
+    }
+}
+
 /// Global gradient-norm clipping as PyTorch's `clip_grad_norm_` (SAVN clips at 100): burn's
 /// built-in clipping works per parameter tensor, which is a different rule.
 pub fn clip_grad_norm<M: burn::module::Module>(
@@ -469,7 +505,6 @@ mod tests {
     use crate::artifacts::{load_encoder, Manifest};
     use crate::episodes::scene_episodes;
     use crate::model::{ModelConfig, ModelKind};
-    use burn::optim::{AdamConfig, GradientsParams};
 
     fn shipped_encoder(device: &Device) -> Encoder {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
@@ -519,19 +554,14 @@ mod tests {
             word_dim: words.dim(),
         };
         let mut policy = Policy::new(config, 1, &ad);
-        let mut optim = AdamConfig::new()
-            .with_epsilon(1e-3)
-            .with_amsgrad(true)
-            .init();
+        let mut optim = savn_adam();
         let mut cache = FeatureCache::new(shipped_encoder(&device), device.clone());
         let mut sampler =
             TrainingSampler::cycling(tasks.iter().map(|e| (world.clone(), e.clone())).collect());
         let mut rng = Rng::new(3);
         for _ in 0..100 {
             let (loss, _) = a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-            let mut grads = GradientsParams::from_grads(loss.backward(), &policy);
-            clip_grad_norm(&policy, &mut grads, 100.0);
-            policy = optim.step(5e-4, policy, grads);
+            policy = apply_update(policy, &mut optim, loss, 5e-4).0;
         }
         let episodes: Vec<Episode> = tasks
             .iter()

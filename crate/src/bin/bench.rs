@@ -1,10 +1,11 @@
 //! Benchmarks of the simulator, written as named figures to JSON (`--json PATH`).
 
-use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use clap::Parser;
-use spatial_nav::a2c::{a2c_loss, synthetic_loss, FeatureCache};
+use spatial_nav::a2c::{
+    a2c_loss, apply_update, backend_device, savn_adam, synthetic_loss, FeatureCache,
+};
 use spatial_nav::agents::OracleAgent;
 use spatial_nav::checksum::{checksum_poses, checksum_worlds, render_checksum};
 use spatial_nav::encoder::{Encoder, FEATURE_DIM};
@@ -77,12 +78,7 @@ fn learning_figures(
     test_worlds: &[Arc<World>],
     test_ids: &[SceneId],
 ) -> Vec<(String, f64)> {
-    #[allow(deprecated)]
-    let device = match backend {
-        "flex" => Device::flex(),
-        "ndarray" => Device::ndarray(),
-        other => panic!("unknown backend {other}"),
-    };
+    let device = backend_device(backend).unwrap_or_else(|e| panic!("{e}"));
     let words = WordVectors::builtin();
     let ad = device.clone().autodiff();
     let config = ModelConfig {
@@ -91,17 +87,13 @@ fn learning_figures(
         word_dim: words.dim(),
     };
     let mut policy = Policy::new(config, 1, &ad);
-    let mut optim = AdamConfig::new()
-        .with_epsilon(1e-3)
-        .with_amsgrad(true)
-        .init();
+    let mut optim = savn_adam();
     let mut rng = Rng::new(3);
     let mut times = Vec::new();
     for k in 0..6 {
         let t = Instant::now();
         let loss = synthetic_loss(&policy, 12, 30, words.dim(), &mut rng, &ad);
-        let grads = GradientsParams::from_grads(loss.backward(), &policy);
-        policy = optim.step(1e-4, policy, grads);
+        policy = apply_update(policy, &mut optim, loss, 1e-4).0;
         if k > 0 {
             times.push(t.elapsed().as_secs_f64() * 1000.0);
         }
@@ -120,15 +112,13 @@ fn learning_figures(
     let mut cache = FeatureCache::new(Encoder::new(&device), device.clone());
     for _ in 0..5 {
         let (loss, _) = a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-        let grads = GradientsParams::from_grads(loss.backward(), &policy);
-        policy = optim.step(1e-4, policy, grads);
+        policy = apply_update(policy, &mut optim, loss, 1e-4).0;
     }
     let t = Instant::now();
     let mut steps = 0;
     for _ in 0..15 {
         let (loss, stats) = a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-        let grads = GradientsParams::from_grads(loss.backward(), &policy);
-        policy = optim.step(1e-4, policy, grads);
+        policy = apply_update(policy, &mut optim, loss, 1e-4).0;
         steps += stats.steps;
     }
     let train_steps_per_s = steps as f64 / t.elapsed().as_secs_f64();

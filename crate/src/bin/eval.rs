@@ -243,16 +243,7 @@ fn run(args: Args) -> Result<(), String> {
     let bar = progress(set.episodes.len(), "episodes");
     let mut agent_name = args.agent.clone();
     let results: Vec<(Outcome, Vec<spatial_nav::rules::Action>)> = if args.agent == "model" {
-        #[allow(deprecated)]
-        let device = match args.backend.as_str() {
-            "flex" => burn::prelude::Device::flex(),
-            "ndarray" => burn::prelude::Device::ndarray(),
-            other => {
-                return Err(format!(
-                    "unknown backend '{other}' (expected flex or ndarray)"
-                ))
-            }
-        };
+        let device = spatial_nav::a2c::backend_device(&args.backend)?;
         let (policy, encoder, name) = load_model(&args, &device)?;
         agent_name = name;
         let words = spatial_nav::words::WordVectors::builtin();

@@ -9,7 +9,9 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use spatial_nav::a2c::{a2c_loss, clip_grad_norm, run_policy_episodes, FeatureCache};
+use spatial_nav::a2c::{
+    a2c_loss, apply_update, backend_device, run_policy_episodes, savn_adam, FeatureCache,
+};
 use spatial_nav::artifacts::{
     load_encoder, load_policy, module_bytes, write_atomic, ArtifactKind, Manifest,
 };
@@ -109,17 +111,6 @@ fn main() {
     }
 }
 
-fn device_for(backend: &str) -> Result<Device, String> {
-    match backend {
-        "flex" => Ok(Device::flex()),
-        #[allow(deprecated)]
-        "ndarray" => Ok(Device::ndarray()),
-        other => Err(format!(
-            "unknown backend '{other}' (expected flex or ndarray)"
-        )),
-    }
-}
-
 fn bar(len: u64, template: &str) -> ProgressBar {
     let b = ProgressBar::new(len);
     b.set_style(
@@ -180,7 +171,7 @@ fn write_artifact(dir: &Path, name: &str, manifest: &Manifest, bytes: &[u8]) -> 
 
 fn run(args: Args) -> Result<(), String> {
     let kind = ModelKind::parse(&args.model)?;
-    let device = device_for(&args.backend)?;
+    let device = backend_device(&args.backend)?;
     if !["all", "encoder", "policy"].contains(&args.stage.as_str()) {
         return Err(format!(
             "unknown stage '{}' (expected all, encoder or policy)",
@@ -450,10 +441,7 @@ fn train_policy(
     let ad = device.clone().autodiff();
     let mut policy = Policy::new(config.clone(), args.seed, &ad);
     let mut progress = Progress::default();
-    let mut optim = AdamConfig::new()
-        .with_epsilon(1e-3)
-        .with_amsgrad(true)
-        .init();
+    let mut optim = savn_adam();
     if args.resume {
         match read_artifact(&run_dir, "checkpoint")? {
             Some((m, bytes)) => {
@@ -527,9 +515,8 @@ fn train_policy(
                 run_dir.join("checkpoint.bpk").display()
             ));
         }
-        let mut grads = GradientsParams::from_grads(loss.backward(), &policy);
-        let grad_norm = clip_grad_norm(&policy, &mut grads, 100.0);
-        policy = optim.step(args.lr, policy, grads);
+        let (next, grad_norm) = apply_update(policy, &mut optim, loss, args.lr);
+        policy = next;
         progress.updates += 1;
         progress.episodes += stats.episodes as u64;
         progress.env_steps += stats.steps as u64;
