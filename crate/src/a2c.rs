@@ -6,7 +6,7 @@ use crate::catalog::ObjectClass;
 use crate::encoder::{Encoder, FEATURE_DIM};
 use crate::episodes::{Episode, TrainingSampler};
 use crate::metrics::Outcome;
-use crate::model::{Policy, Recurrent, CELLS};
+use crate::model::{InputTape, Policy, Recurrent, CELLS};
 use crate::observe::observation_chw;
 use crate::render::Frame;
 use crate::returns::{returns_and_advantages, GAMMA, TAU};
@@ -165,7 +165,8 @@ pub fn a2c_loss(
     rng: &mut Rng,
     n_envs: usize,
     device: &Device,
-) -> (Tensor<1>, UpdateStats) {
+) -> (Tensor<1>, InputTape, UpdateStats) {
+    let mut tape = InputTape::default();
     let tasks: Vec<(Arc<World>, Episode)> = (0..n_envs).map(|_| sampler.sample()).collect();
     let targets: Vec<ObjectClass> = tasks.iter().map(|(_, e)| e.target).collect();
     let word = word_batch(words, &targets, device);
@@ -190,7 +191,7 @@ pub fn a2c_loss(
             break;
         }
         let feats = features_at(cache, &tasks, &states, device);
-        let out = policy.step(feats, word.clone(), &recurrent, Some(rng));
+        let out = policy.step_taped(feats, word.clone(), &recurrent, Some(rng), Some(&mut tape));
         let logp = log_softmax(out.logits.clone(), 1);
         let probs = softmax(out.logits, 1);
         let entropy = -(probs.clone() * logp.clone()).sum_dim(1).reshape([n_envs]);
@@ -278,7 +279,7 @@ pub fn a2c_loss(
         value_loss: to_vec(value_loss)[0],
         entropy: to_vec((ent_t * mask_t).sum())[0] / steps.max(1) as f32,
     };
-    (loss, stats)
+    (loss, tape, stats)
 }
 
 /// Runs episodes with a policy in lockstep batches (inference, sampled actions from the portable
@@ -374,7 +375,8 @@ pub fn synthetic_loss(
     word_dim: usize,
     rng: &mut Rng,
     device: &Device,
-) -> Tensor<1> {
+) -> (Tensor<1>, InputTape) {
+    let mut tape = InputTape::default();
     let word = tensor2(
         (0..n_envs * word_dim)
             .map(|_| rng.range(-0.1, 0.1))
@@ -392,7 +394,7 @@ pub fn synthetic_loss(
             [n_envs, CELLS, FEATURE_DIM],
             device,
         );
-        let out = policy.step(feats, word.clone(), &recurrent, Some(rng));
+        let out = policy.step_taped(feats, word.clone(), &recurrent, Some(rng), Some(&mut tape));
         let logp = log_softmax(out.logits.clone(), 1);
         let probs = to_vec(softmax(out.logits, 1));
         let chosen: Vec<i64> = (0..n_envs)
@@ -411,7 +413,7 @@ pub fn synthetic_loss(
     for t in terms {
         total = total + t;
     }
-    total / n_envs as f32
+    (total / n_envs as f32, tape)
 }
 
 /// SAVN's optimiser: Adam with amsgrad and ε 1e-3.
@@ -431,9 +433,16 @@ pub fn apply_update(
     policy: Policy,
     optim: &mut burn::optim::ModuleOptimizer,
     loss: Tensor<1>,
+    tape: InputTape,
     lr: f64,
 ) -> (Policy, f32) {
-    let mut grads = burn::optim::GradientsParams::from_grads(loss.backward(), &policy);
+    let mut raw = loss.backward();
+    let recurrent = tape.weight_gradients(&mut raw);
+    let mut grads = burn::optim::GradientsParams::from_grads(raw, &policy);
+    if let Some((d_ih, d_hh)) = recurrent {
+        grads.register(policy.lstm.w_ih.id, d_ih);
+        grads.register(policy.lstm.w_hh.id, d_hh);
+    }
     let norm = clip_grad_norm(&policy, &mut grads, MAX_GRAD_NORM);
     (optim.step(lr, policy, grads), norm)
 }
@@ -560,8 +569,9 @@ mod tests {
             TrainingSampler::cycling(tasks.iter().map(|e| (world.clone(), e.clone())).collect());
         let mut rng = Rng::new(3);
         for _ in 0..100 {
-            let (loss, _) = a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-            policy = apply_update(policy, &mut optim, loss, 5e-4).0;
+            let (loss, tape, _) =
+                a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
+            policy = apply_update(policy, &mut optim, loss, tape, 5e-4).0;
         }
         let episodes: Vec<Episode> = tasks
             .iter()

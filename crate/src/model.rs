@@ -185,10 +185,35 @@ impl LstmCell {
     }
 
     /// One step: (h, c) from input `x` [B, d_in] and the previous (h, c) [B, 512].
-    pub fn forward(&self, x: Tensor<2>, h: Tensor<2>, c: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
-        let gates = x.matmul(self.w_ih.val())
-            + h.matmul(self.w_hh.val())
-            + self.bias.val().unsqueeze_dim(0);
+    /// With a tape, the gradients of W_ih and W_hh are left to [`InputTape::weight_gradients`].
+    pub fn forward(
+        &self,
+        x: Tensor<2>,
+        h: Tensor<2>,
+        c: Tensor<2>,
+        tape: Option<&mut InputTape>,
+    ) -> (Tensor<2>, Tensor<2>) {
+        let projected = match tape {
+            None => x.matmul(self.w_ih.val()) + h.matmul(self.w_hh.val()),
+            Some(tape) => {
+                let [b, _] = x.dims();
+                let (w_ih_t, w_hh_t) = tape
+                    .transposed
+                    .get_or_insert_with(|| {
+                        (
+                            contiguous_transpose(self.w_ih.val()),
+                            contiguous_transpose(self.w_hh.val()),
+                        )
+                    })
+                    .clone();
+                let probe = Tensor::<2>::zeros([b, 4 * HIDDEN], &x.device()).require_grad();
+                tape.inputs.push(x.clone().detach().inner());
+                tape.hidden.push(h.clone().detach().inner());
+                tape.probes.push(probe.clone());
+                x.matmul(w_ih_t.transpose()) + h.matmul(w_hh_t.transpose()) + probe
+            }
+        };
+        let gates = projected + self.bias.val().unsqueeze_dim(0);
         let mut parts = gates.chunk(4, 1).into_iter();
         let (i, f, g, o) = (
             parts.next().unwrap(),
@@ -199,6 +224,60 @@ impl LstmCell {
         let c_next = sigmoid(f) * c + sigmoid(i) * g.tanh();
         let h_next = sigmoid(o) * c_next.clone().tanh();
         (h_next, c_next)
+    }
+}
+
+/// An untracked, contiguous copy of `wᵀ`: multiplying by its transposed view gives the same
+/// product as `w`, while backward's `dG · (wᵀ)ᵀ` reads contiguous memory (2× faster in flex).
+fn contiguous_transpose(w: Tensor<2>) -> Tensor<2> {
+    let device = w.device();
+    Tensor::from_data(w.inner().transpose().into_data(), &device)
+}
+
+/// The LSTM inputs of a whole BPTT rollout, kept so that the recurrent weights' gradients are
+/// one matmul each.
+///
+/// Why: W_ih is 3136 × 2048 (6.4M of ours' 7.5M parameters). Autodiff through per-step
+/// `x_t · W_ih` computes a full-size x_tᵀ·dG_t for every step with a 12-row inner dimension,
+/// and reads W_ih strided for dx; together they were two thirds of an update. With a tape, each
+/// step multiplies by untracked contiguous copies of W_ihᵀ and W_hhᵀ and adds a zero "probe"
+/// leaf; after backward the probes hold dG_t, and dW_ih = Xᵀ·dG, dW_hh = H_prevᵀ·dG over all
+/// steps at once — the same gradients (tested against plain autodiff), computed once.
+///
+/// (`Tensor::detach` keeps a leaf's `require_grad`, so a detached parameter still gets a full
+/// gradient computed and thrown away: untracked copies are built with `from_data`.)
+#[derive(Default)]
+pub struct InputTape {
+    transposed: Option<(Tensor<2>, Tensor<2>)>,
+    inputs: Vec<Tensor<2>>,
+    hidden: Vec<Tensor<2>>,
+    probes: Vec<Tensor<2>>,
+}
+
+impl InputTape {
+    /// (dW_ih, dW_hh) = (Σ_t x_tᵀ·dG_t, Σ_t h_{t-1}ᵀ·dG_t), taking each probe's gradient out of
+    /// `grads`; `None` when the tape is empty or no probe received a gradient.
+    pub fn weight_gradients(
+        self,
+        grads: &mut burn::tensor::Gradients,
+    ) -> Option<(Tensor<2>, Tensor<2>)> {
+        let mut xs = Vec::new();
+        let mut hs = Vec::new();
+        let mut dgs = Vec::new();
+        for ((x, h), probe) in self.inputs.into_iter().zip(self.hidden).zip(self.probes) {
+            if let Some(dg) = probe.grad_remove(grads) {
+                xs.push(x);
+                hs.push(h);
+                dgs.push(dg);
+            }
+        }
+        if xs.is_empty() {
+            return None;
+        }
+        let dg = Tensor::cat(dgs, 0);
+        let d_ih = Tensor::cat(xs, 0).transpose().matmul(dg.clone());
+        let d_hh = Tensor::cat(hs, 0).transpose().matmul(dg);
+        Some((d_ih, d_hh))
     }
 }
 
@@ -419,7 +498,20 @@ impl Policy {
         features: Tensor<3>,
         words: Tensor<2>,
         state: &Recurrent,
+        dropout_rng: Option<&mut Rng>,
+    ) -> StepOutput {
+        self.step_taped(features, words, state, dropout_rng, None)
+    }
+
+    /// [`Policy::step`] for training: with a tape, the LSTM input is recorded so that W_ih's
+    /// gradient is computed once per rollout ([`InputTape`]).
+    pub fn step_taped(
+        &self,
+        features: Tensor<3>,
+        words: Tensor<2>,
+        state: &Recurrent,
         mut dropout_rng: Option<&mut Rng>,
+        tape: Option<&mut InputTape>,
     ) -> StepOutput {
         let [b, _, _] = features.dims();
         let device = features.device();
@@ -495,7 +587,7 @@ impl Policy {
             let mha = self.mha.as_ref().expect("one embedding per policy");
             self.mha_embed(mha, features, words, state, dropout_rng)
         };
-        let (h, c) = self.lstm.forward(x, state.h.clone(), state.c.clone());
+        let (h, c) = self.lstm.forward(x, state.h.clone(), state.c.clone(), tape);
         let logits = self.actor.forward(h.clone());
         let value = self.critic.forward(h.clone());
         let probs = softmax(logits.clone(), 1);
@@ -861,6 +953,81 @@ mod tests {
                 "{}: no gradient for {:?}",
                 kind.name(),
                 check.zero
+            );
+        }
+    }
+
+    /// A BPTT loss over 4 steps, with or without the input tape; dropout seeded identically.
+    fn rollout_loss(p: &Policy, d: &Device, tape: Option<&mut InputTape>) -> Tensor<1> {
+        let mut rng = Rng::new(7);
+        let mut st = Recurrent::zeros(3, d);
+        let mut loss: Option<Tensor<1>> = None;
+        let mut tape = tape;
+        for t in 0..4 {
+            let out = p.step_taped(
+                random([3, CELLS, DV], 40 + t, d),
+                random2([3, DW], 50, d),
+                &st,
+                Some(&mut rng),
+                tape.as_deref_mut(),
+            );
+            let term = out.logits.clone().narrow(1, t as usize, 1).sum() * 3.0
+                + out.value.clone().powf_scalar(2.0).sum();
+            loss = Some(match loss {
+                Some(l) => l + term,
+                None => term,
+            });
+            st = out.state;
+        }
+        loss.unwrap()
+    }
+
+    #[test]
+    fn taped_gradients_equal_plain_autodiff() {
+        let d = device().autodiff();
+        for kind in [ModelKind::Ours, ModelKind::Baseline, ModelKind::Concat] {
+            let p = policy(kind, &d);
+            let plain =
+                burn::optim::GradientsParams::from_grads(rollout_loss(&p, &d, None).backward(), &p);
+            let mut tape = InputTape::default();
+            let mut raw = rollout_loss(&p, &d, Some(&mut tape)).backward();
+            let (w_ih, w_hh) = tape
+                .weight_gradients(&mut raw)
+                .expect("probes received gradients");
+            let mut taped = burn::optim::GradientsParams::from_grads(raw, &p);
+            assert!(
+                taped.get::<2>(p.lstm.w_ih.id).is_none()
+                    && taped.get::<2>(p.lstm.w_hh.id).is_none(),
+                "the recurrent weights are untracked under a tape"
+            );
+            taped.register(p.lstm.w_ih.id, w_ih);
+            taped.register(p.lstm.w_hh.id, w_hh);
+            assert_eq!(plain.len(), taped.len(), "{}", kind.name());
+            struct Compare<'a> {
+                a: &'a burn::optim::GradientsParams,
+                b: &'a burn::optim::GradientsParams,
+                worst: f32,
+            }
+            impl ModuleVisitor for Compare<'_> {
+                fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<Tensor<D>>) {
+                    let a = self.a.get::<D>(p.id).expect("plain gradient");
+                    let b = self.b.get::<D>(p.id).expect("taped gradient");
+                    let scale = a.clone().abs().max().into_scalar::<f32>().max(1e-6);
+                    let diff = (a - b).abs().max().into_scalar::<f32>() / scale;
+                    self.worst = self.worst.max(diff);
+                }
+            }
+            let mut cmp = Compare {
+                a: &plain,
+                b: &taped,
+                worst: 0.0,
+            };
+            p.visit(&mut cmp);
+            assert!(
+                cmp.worst < 1e-4,
+                "{}: relative gradient difference {}",
+                kind.name(),
+                cmp.worst
             );
         }
     }

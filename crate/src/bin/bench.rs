@@ -92,8 +92,8 @@ fn learning_figures(
     let mut times = Vec::new();
     for k in 0..6 {
         let t = Instant::now();
-        let loss = synthetic_loss(&policy, 12, 30, words.dim(), &mut rng, &ad);
-        policy = apply_update(policy, &mut optim, loss, 1e-4).0;
+        let (loss, tape) = synthetic_loss(&policy, 12, 30, words.dim(), &mut rng, &ad);
+        policy = apply_update(policy, &mut optim, loss, tape, 1e-4).0;
         if k > 0 {
             times.push(t.elapsed().as_secs_f64() * 1000.0);
         }
@@ -111,14 +111,16 @@ fn learning_figures(
     let mut sampler = TrainingSampler::new(train_worlds, 5);
     let mut cache = FeatureCache::new(Encoder::new(&device), device.clone());
     for _ in 0..5 {
-        let (loss, _) = a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-        policy = apply_update(policy, &mut optim, loss, 1e-4).0;
+        let (loss, tape, _) =
+            a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
+        policy = apply_update(policy, &mut optim, loss, tape, 1e-4).0;
     }
     let t = Instant::now();
     let mut steps = 0;
     for _ in 0..15 {
-        let (loss, stats) = a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-        policy = apply_update(policy, &mut optim, loss, 1e-4).0;
+        let (loss, tape, stats) =
+            a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
+        policy = apply_update(policy, &mut optim, loss, tape, 1e-4).0;
         steps += stats.steps;
     }
     let train_steps_per_s = steps as f64 / t.elapsed().as_secs_f64();

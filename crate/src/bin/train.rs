@@ -46,10 +46,10 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Training budget in episodes (12 per A2C update).
-    #[arg(long, default_value_t = 30_000)]
+    #[arg(long, default_value_t = 80_000)]
     episodes: u64,
     /// Stop after this many minutes of policy training even if the budget is not spent (0 = no limit).
-    #[arg(long, default_value_t = 64.0)]
+    #[arg(long, default_value_t = 85.0)]
     max_minutes: f64,
     /// What to run: all (encoder if missing, then policy), encoder, or policy.
     #[arg(long, default_value = "all")]
@@ -74,7 +74,7 @@ struct Args {
     #[arg(long, default_value_t = 5e-4)]
     lr: f64,
     /// Validate every this many updates.
-    #[arg(long, default_value_t = 250)]
+    #[arg(long, default_value_t = 500)]
     val_every: u64,
     /// Validation episodes per check (the first N of the fixed validation set, spread over rooms).
     #[arg(long, default_value_t = 200)]
@@ -497,7 +497,7 @@ fn train_policy(
             );
             break;
         }
-        let (loss, stats) = a2c_loss(
+        let (loss, tape, stats) = a2c_loss(
             &policy,
             &mut cache,
             &mut sampler,
@@ -515,7 +515,7 @@ fn train_policy(
                 run_dir.join("checkpoint.bpk").display()
             ));
         }
-        let (next, grad_norm) = apply_update(policy, &mut optim, loss, args.lr);
+        let (next, grad_norm) = apply_update(policy, &mut optim, loss, tape, args.lr);
         policy = next;
         progress.updates += 1;
         progress.episodes += stats.episodes as u64;
