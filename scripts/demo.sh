@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
-# The demo. Until the browser page lands (issue 4) it prints the native evaluator's table for
-# the Random and Oracle agents on the 1000 fixed test episodes.
+# The demo: builds the page's wasm package (installing wasm-pack and the matching
+# wasm-bindgen-cli if missing) and serves the page with the shipped trained weights on
+# http://127.0.0.1:8000/ (PORT=... to change). Needs cargo and node.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-for agent in random oracle; do
-  cargo run --release --quiet --bin eval -- --agent "$agent" --split test
-  echo
+command -v node >/dev/null 2>&1 || { echo "node (>= 18) is required to serve the page" >&2; exit 1; }
+scripts/build_web.sh
+for f in encoder ours baseline; do
+  test -s "web/weights/$f.bpk" || echo "warning: web/weights/$f.bpk is missing; the page will say so" >&2
 done
+exec node scripts/serve.mjs "${PORT:-8000}"

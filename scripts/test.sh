@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs every test of the project: formatting, lints, the Rust test suite (release: the tests
-# build and search whole scenes), the evaluator end to end, and the wasm build under Node
-# (pixels bit-identical to native, render speed). Installs what it needs that is missing.
+# build and search whole scenes), the evaluator and training end to end, the wasm build under
+# Node (pixels bit-identical to native; the page's API choosing the native actions), and the page
+# in Chromium. Installs what it needs that is missing (wasm tools, chromium, playwright-core).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -69,5 +70,27 @@ step "wasm: build, pixels identical to native, render speed under Node"
 cargo build --release --lib --target wasm32-unknown-unknown --no-default-features
 expected=$(cargo run --release --quiet --bin bench -- --checksum 64)
 node tests/wasm_render.mjs target/wasm32-unknown-unknown/release/spatial_nav.wasm "$expected" 1
+
+step "page: wasm package (wasm-pack, +simd128)"
+scripts/build_web.sh
+
+step "page API under Node: wasm chooses the native actions, the wasm evaluator gives the native report"
+fixture=target/web-fixture
+mkdir -p "$fixture"
+cargo run --release --quiet --bin eval -- --agent model --weights web/weights/ours.json --split test \
+  --trace "$fixture/ours_test_trace.jsonl" --json "$fixture/ours_test.json" >/dev/null
+# What `wasm-pack test --node` does, with the features and one test target named (wasm-pack
+# drops both when it builds): the wasm32 test binary run by wasm-bindgen-test-runner in Node.
+SPATIAL_NAV_TRACE="$PWD/$fixture/ours_test_trace.jsonl" SPATIAL_NAV_REPORT="$PWD/$fixture/ours_test.json" \
+WASM_BINDGEN_TEST_TIMEOUT=1200 CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
+  cargo test --release --target wasm32-unknown-unknown --no-default-features --features web --test web_node
+
+step "page in Chromium: episode, attention, map, side by side, human keys, evaluator, missing weights"
+if ! command -v chromium >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+  else sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; fi
+fi
+(cd tests && npm install --no-audit --no-fund --silent)
+CHROMIUM="$(command -v chromium)" node tests/browser.mjs target/browser
 
 step "all tests passed"

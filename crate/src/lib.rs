@@ -5,6 +5,8 @@
 //! See ARCHITECTURE.md for the module map.
 
 pub mod agents;
+#[cfg(feature = "learn")]
+pub mod app;
 pub mod catalog;
 pub mod checksum;
 pub mod env;
@@ -19,6 +21,8 @@ pub mod scene;
 pub mod topdown;
 #[cfg(target_arch = "wasm32")]
 pub mod wasm_abi;
+#[cfg(all(feature = "web", target_arch = "wasm32"))]
+pub mod web;
 pub mod world;
 
 /// Worlds shared by tests: built once per process, in parallel.
@@ -52,8 +56,12 @@ pub mod artifacts;
 #[cfg(feature = "learn")]
 pub mod encoder;
 #[cfg(feature = "learn")]
+pub mod live;
+#[cfg(feature = "learn")]
 pub mod model;
 pub mod observe;
 pub mod plot;
 pub mod returns;
+#[cfg(feature = "learn")]
+pub mod rollout;
 pub mod words;

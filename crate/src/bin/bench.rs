@@ -3,9 +3,7 @@
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use clap::Parser;
-use spatial_nav::a2c::{
-    a2c_loss, apply_update, backend_device, savn_adam, synthetic_loss, FeatureCache,
-};
+use spatial_nav::a2c::{a2c_loss, apply_update, backend_device, savn_adam, synthetic_loss};
 use spatial_nav::agents::OracleAgent;
 use spatial_nav::checksum::{checksum_poses, checksum_worlds, render_checksum};
 use spatial_nav::encoder::{Encoder, FEATURE_DIM};
@@ -16,6 +14,7 @@ use spatial_nav::model::{ModelConfig, ModelKind, Policy, Recurrent};
 use spatial_nav::observe::observation_chw;
 use spatial_nav::render::{render, Channels, Frame};
 use spatial_nav::rng::Rng;
+use spatial_nav::rollout::FeatureCache;
 use spatial_nav::rules::{Action, Pose};
 use spatial_nav::scene::{SceneId, Split};
 use spatial_nav::words::WordVectors;

@@ -247,10 +247,10 @@ fn run(args: Args) -> Result<(), String> {
         let (policy, encoder, name) = load_model(&args, &device)?;
         agent_name = name;
         let words = spatial_nav::words::WordVectors::builtin();
-        let mut cache = spatial_nav::a2c::FeatureCache::new(encoder, device.clone());
+        let mut cache = spatial_nav::rollout::FeatureCache::new(encoder, device.clone());
         let map: std::collections::HashMap<SceneId, Arc<World>> =
             worlds.iter().map(|(k, v)| (*k, v.clone())).collect();
-        spatial_nav::a2c::run_policy_episodes(
+        spatial_nav::rollout::run_policy_episodes(
             &policy,
             &mut cache,
             &words,

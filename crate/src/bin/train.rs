@@ -9,9 +9,7 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use spatial_nav::a2c::{
-    a2c_loss, apply_update, backend_device, run_policy_episodes, savn_adam, FeatureCache,
-};
+use spatial_nav::a2c::{a2c_loss, apply_update, backend_device, savn_adam};
 use spatial_nav::artifacts::{
     load_encoder, load_policy, module_bytes, write_atomic, ArtifactKind, Manifest,
 };
@@ -24,6 +22,7 @@ use spatial_nav::observe::{cell_labels, observation_chw, GRID_CELLS, OBS_SIZE};
 use spatial_nav::plot::learning_curve_svg;
 use spatial_nav::render::Frame;
 use spatial_nav::rng::Rng;
+use spatial_nav::rollout::{run_policy_episodes, FeatureCache};
 use spatial_nav::rules::Pose;
 use spatial_nav::scene::{SceneId, Split};
 use spatial_nav::words::WordVectors;

@@ -1,0 +1,513 @@
+//! What the page can ask for, as plain Rust (so it is tested natively): load weights, list rooms,
+//! scenes, targets and the fixed episodes, play live episodes by any agent or a person, draw
+//! views and maps, and run the evaluator. Every input is checked and every failure is an `Err`
+//! with a message; `web.rs` only translates these calls for JavaScript.
+
+use crate::agents::{episode_seed, run_episode, OracleAgent, RandomAgent};
+use crate::artifacts::{load_encoder, load_policy, Manifest};
+use crate::catalog::{ObjectClass, RoomType};
+use crate::episodes::{fixed_set, sample_episode, Episode, EpisodeSet};
+use crate::image::Image;
+use crate::live::{Driver, LiveRun, StepView};
+use crate::metrics::{Outcome, Report};
+use crate::model::{ModelKind, Policy, Recurrent};
+use crate::render::Frame;
+use crate::rng::Rng;
+use crate::rollout::{run_policy_episodes, FeatureCache};
+use crate::rules::{Action, Pose};
+use crate::scene::{SceneId, Split};
+use crate::topdown::{egocentric, top_down, MapOverlay};
+use crate::words::WordVectors;
+use crate::world::World;
+use burn::prelude::*;
+use serde::Serialize;
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
+
+/// The evaluator's lockstep batch, as `eval --batch` defaults (the same batches give the same
+/// numbers).
+pub const EVAL_BATCH: usize = 25;
+/// Largest view or map the page may ask for, in pixels per side.
+pub const MAX_IMAGE_SIDE: usize = 1024;
+
+/// A loaded policy and what its manifest says about it.
+struct LoadedPolicy {
+    policy: Policy,
+    info: PolicyInfo,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PolicyInfo {
+    pub name: String,
+    pub parameters: usize,
+    pub training_episodes: u64,
+    pub best_val_success: Option<f64>,
+}
+
+/// One fixed episode as the page lists it.
+#[derive(Clone, Debug, Serialize)]
+pub struct EpisodeInfo {
+    pub index: usize,
+    pub scene: String,
+    pub room: &'static str,
+    pub target: &'static str,
+    pub start: Pose,
+    #[serde(rename = "L")]
+    pub optimal: u32,
+}
+
+pub struct App {
+    device: Device,
+    words: WordVectors,
+    encoder_sha256: Option<String>,
+    cache: Option<FeatureCache>,
+    policies: BTreeMap<String, LoadedPolicy>,
+    worlds: HashMap<SceneId, Arc<World>>,
+    runs: HashMap<u32, LiveRun>,
+    next_run: u32,
+    frame: Frame,
+}
+
+impl Default for App {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl App {
+    pub fn new() -> App {
+        App {
+            device: Device::flex(),
+            words: WordVectors::builtin(),
+            encoder_sha256: None,
+            cache: None,
+            policies: BTreeMap::new(),
+            worlds: HashMap::new(),
+            runs: HashMap::new(),
+            next_run: 1,
+            frame: Frame::default(),
+        }
+    }
+
+    /// Loads the frozen encoder (its manifest JSON and burnpack bytes). Policies loaded before
+    /// are dropped if they were trained on another encoder.
+    pub fn load_encoder(&mut self, manifest: &str, bytes: &[u8]) -> Result<String, String> {
+        let m = Manifest::from_json(manifest).map_err(|e| format!("encoder manifest: {e}"))?;
+        let encoder =
+            load_encoder(&m, bytes, &self.device).map_err(|e| format!("encoder weights: {e}"))?;
+        self.cache = Some(FeatureCache::new(encoder, self.device.clone()));
+        if self.encoder_sha256.as_deref() != Some(m.sha256.as_str()) {
+            // Policies read this encoder's features: those loaded before belong to another.
+            self.policies.clear();
+        }
+        self.encoder_sha256 = Some(m.sha256.clone());
+        Ok(m.sha256)
+    }
+
+    /// Loads a policy; the encoder must be loaded first and be the one it was trained on.
+    pub fn load_policy(&mut self, manifest: &str, bytes: &[u8]) -> Result<PolicyInfo, String> {
+        let m = Manifest::from_json(manifest).map_err(|e| format!("policy manifest: {e}"))?;
+        let Some(encoder_sha) = &self.encoder_sha256 else {
+            return Err("load the encoder before a policy".into());
+        };
+        if m.encoder_sha256.as_deref() != Some(encoder_sha.as_str()) {
+            return Err(
+                "this policy was trained on another encoder than the one loaded (SHA-256 differs)"
+                    .into(),
+            );
+        }
+        let policy = load_policy(&m, bytes, None, self.words.id(), &self.device)
+            .map_err(|e| format!("policy weights: {e}"))?;
+        let info = PolicyInfo {
+            name: policy.config.kind.name().to_string(),
+            parameters: policy.num_params(),
+            training_episodes: m.training_episodes,
+            best_val_success: m.best_val_success,
+        };
+        self.policies.insert(
+            info.name.clone(),
+            LoadedPolicy {
+                policy,
+                info: info.clone(),
+            },
+        );
+        Ok(info)
+    }
+
+    /// The agents that can play now: the loaded policies, then random, oracle and human.
+    pub fn agents(&self) -> Vec<String> {
+        let mut v: Vec<String> = self.policies.keys().cloned().collect();
+        v.extend(["random", "oracle", "human"].map(String::from));
+        v
+    }
+
+    pub fn policy_info(&self) -> Vec<PolicyInfo> {
+        self.policies.values().map(|p| p.info.clone()).collect()
+    }
+
+    fn world(&mut self, id: SceneId) -> Arc<World> {
+        self.worlds
+            .entry(id)
+            .or_insert_with(|| Arc::new(World::generate(id)))
+            .clone()
+    }
+
+    fn fixed(split: &str) -> Result<EpisodeSet, String> {
+        let split = Split::parse(split)?;
+        if split == Split::Train {
+            return Err("the fixed episodes are for val and test".into());
+        }
+        fixed_set(split)
+    }
+
+    /// The fixed episodes of `split` (val or test).
+    pub fn episodes(&self, split: &str) -> Result<Vec<EpisodeInfo>, String> {
+        Ok(Self::fixed(split)?
+            .episodes
+            .iter()
+            .enumerate()
+            .map(|(index, e)| EpisodeInfo {
+                index,
+                scene: e.scene.to_string(),
+                room: e.scene.room.name(),
+                target: e.target.name(),
+                start: e.start,
+                optimal: e.optimal,
+            })
+            .collect())
+    }
+
+    fn driver(&self, agent: &str) -> Result<Driver, String> {
+        Ok(match agent {
+            "random" => Driver::Random(RandomAgent::new()),
+            "oracle" => Driver::Oracle(OracleAgent::default()),
+            "human" => Driver::Human,
+            name => {
+                if ModelKind::parse(name).is_err() {
+                    return Err(format!(
+                        "unknown agent '{name}' (expected one of: {})",
+                        self.agents().join(", ")
+                    ));
+                }
+                if !self.policies.contains_key(name) {
+                    return Err(format!("no weights loaded for '{name}'"));
+                }
+                Driver::Policy {
+                    name: name.to_string(),
+                    recurrent: Box::new(Recurrent::zeros(1, &self.device)),
+                }
+            }
+        })
+    }
+
+    fn open(
+        &mut self,
+        world: Arc<World>,
+        episode: Episode,
+        agent: &str,
+        seed: u64,
+    ) -> Result<u32, String> {
+        let driver = self.driver(agent)?;
+        let run = LiveRun::new(world, episode, driver, seed)?;
+        let id = self.next_run;
+        self.next_run += 1;
+        self.runs.insert(id, run);
+        Ok(id)
+    }
+
+    /// Starts fixed episode `index` of `split` for `agent`, with the evaluator's action stream
+    /// (so a policy replays its `eval` trajectory).
+    pub fn start_fixed(&mut self, agent: &str, split: &str, index: usize) -> Result<u32, String> {
+        let set = Self::fixed(split)?;
+        let episode = set.episodes.get(index).cloned().ok_or_else(|| {
+            format!(
+                "episode {index} does not exist ({} has {} episodes, numbered from 0)",
+                set.split.name(),
+                set.episodes.len()
+            )
+        })?;
+        let world = self.world(episode.scene);
+        self.open(world, episode, agent, episode_seed(0, index))
+    }
+
+    /// Starts an episode in any scene: `target` one of the room's targets; `start` a
+    /// navigable pose or `None` for a uniform random start; `seed` drives the start and the
+    /// agent's action stream.
+    pub fn start_custom(
+        &mut self,
+        agent: &str,
+        scene: &str,
+        target: &str,
+        start: Option<Pose>,
+        seed: u64,
+    ) -> Result<u32, String> {
+        let id = SceneId::parse(scene)?;
+        let class =
+            ObjectClass::from_name(target).ok_or_else(|| format!("unknown target '{target}'"))?;
+        if !id.room.targets().contains(&class) {
+            return Err(format!(
+                "{} is not a target in {} rooms (targets: {})",
+                class.name(),
+                id.room.name(),
+                id.room
+                    .targets()
+                    .iter()
+                    .map(|c| c.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        let world = self.world(id);
+        let mut rng = Rng::derived(seed, &[0x11ae]);
+        let start = match start {
+            Some(p) => {
+                if p.heading >= Pose::HEADINGS || p.horizon >= Pose::HORIZONS {
+                    return Err(format!(
+                        "heading must be 0..{} and horizon 0..{}",
+                        Pose::HEADINGS - 1,
+                        Pose::HORIZONS - 1
+                    ));
+                }
+                if world.state(p).is_none() || !world.is_start_cell(p.col, p.row) {
+                    return Err(format!(
+                        "cell ({}, {}) is not a navigable start cell of {id}",
+                        p.col, p.row
+                    ));
+                }
+                p
+            }
+            None => {
+                let cells = world.start_cells();
+                let (col, row) = cells[rng.below(cells.len())];
+                Pose {
+                    col,
+                    row,
+                    heading: rng.below(Pose::HEADINGS as usize) as u8,
+                    horizon: 0,
+                }
+            }
+        };
+        let optimal = world
+            .optimal_length(start, class)
+            .ok_or_else(|| format!("no {} can be reached from that start", class.name()))?;
+        let episode = Episode {
+            scene: id,
+            start,
+            target: class,
+            optimal,
+        };
+        self.open(world, episode, agent, rng.next_u64())
+    }
+
+    /// A random episode of a scene (for "random start"), as the fixed sets draw them.
+    pub fn sample(&mut self, scene: &str, seed: u64) -> Result<EpisodeInfo, String> {
+        let id = SceneId::parse(scene)?;
+        let world = self.world(id);
+        let e = sample_episode(&world, &mut Rng::new(seed), &mut Vec::new());
+        Ok(EpisodeInfo {
+            index: 0,
+            scene: id.to_string(),
+            room: id.room.name(),
+            target: e.target.name(),
+            start: e.start,
+            optimal: e.optimal,
+        })
+    }
+
+    fn run(&self, run: u32) -> Result<&LiveRun, String> {
+        self.runs
+            .get(&run)
+            .ok_or_else(|| format!("no episode {run} is open"))
+    }
+
+    /// The run's state now, before its next step.
+    pub fn view(&self, run: u32) -> Result<StepView, String> {
+        Ok(self.run(run)?.view())
+    }
+
+    /// One step of `run`: by its agent, or by `action` (an action name) for a human run.
+    pub fn step(&mut self, run: u32, action: Option<&str>) -> Result<StepView, String> {
+        let given = action.map(Action::parse).transpose()?;
+        let live = self
+            .runs
+            .get_mut(&run)
+            .ok_or_else(|| format!("no episode {run} is open"))?;
+        let model = match live.driver() {
+            Driver::Policy { name, .. } => {
+                let policy = self
+                    .policies
+                    .get(name)
+                    .map(|p| &p.policy)
+                    .ok_or_else(|| format!("no weights loaded for '{name}'"))?;
+                let cache = self.cache.as_mut().ok_or("load the encoder first")?;
+                Some((policy, cache))
+            }
+            _ => None,
+        };
+        live.step(model, &self.words, given)
+    }
+
+    pub fn close(&mut self, run: u32) -> bool {
+        self.runs.remove(&run).is_some()
+    }
+
+    fn check_side(size: usize) -> Result<(), String> {
+        if !(16..=MAX_IMAGE_SIDE).contains(&size) {
+            return Err(format!(
+                "image size must be 16..={MAX_IMAGE_SIDE} pixels, not {size}"
+            ));
+        }
+        Ok(())
+    }
+
+    /// The agent's view now, `size`² RGB.
+    pub fn frame(&mut self, run: u32, size: usize) -> Result<Image, String> {
+        Self::check_side(size)?;
+        let live = self.run(run)?;
+        let (world, pose) = (live.world().clone(), live.pose());
+        Ok(egocentric(&world.scene, pose, size, &mut self.frame))
+    }
+
+    /// The top-down map of `run` (start, path, agent and view cone, target instances), with a
+    /// second run's path in another colour when `other` is given (same scene).
+    pub fn map(&self, run: u32, other: Option<u32>, px_per_m: f32) -> Result<Image, String> {
+        if !(8.0..=200.0).contains(&px_per_m) {
+            return Err(format!(
+                "map scale must be 8..=200 px per metre, not {px_per_m}"
+            ));
+        }
+        let live = self.run(run)?;
+        let other_path = match other {
+            None => Vec::new(),
+            Some(o) => {
+                let o = self.run(o)?;
+                if o.world().scene.id != live.world().scene.id {
+                    return Err("the two episodes are in different scenes".into());
+                }
+                o.path().to_vec()
+            }
+        };
+        let overlay = MapOverlay {
+            agent: Some(live.pose()),
+            start: Some(live.episode().start),
+            path: live.path().to_vec(),
+            other_path,
+            target: Some(live.episode().target),
+            legend: false,
+            show_grid: false,
+        };
+        let im = top_down(live.world(), &overlay, px_per_m);
+        if im.width > 4 * MAX_IMAGE_SIDE || im.height > 4 * MAX_IMAGE_SIDE {
+            return Err("map too large; use a smaller scale".into());
+        }
+        Ok(im)
+    }
+
+    /// Runs `agent` on the first `limit` (or all) fixed episodes of `split`, exactly as the
+    /// native `eval` does; `progress(done, total)` is called as episodes finish.
+    pub fn evaluate(
+        &mut self,
+        agent: &str,
+        split: &str,
+        limit: Option<usize>,
+        mut progress: impl FnMut(usize, usize),
+    ) -> Result<Report, String> {
+        let set = Self::fixed(split)?;
+        let n = limit.unwrap_or(set.episodes.len()).min(set.episodes.len());
+        if n == 0 {
+            return Err("no episodes to evaluate".into());
+        }
+        let episodes = &set.episodes[..n];
+        let mut worlds: HashMap<SceneId, Arc<World>> = HashMap::new();
+        for e in episodes {
+            if let std::collections::hash_map::Entry::Vacant(slot) = worlds.entry(e.scene) {
+                slot.insert(self.world(e.scene));
+            }
+        }
+        let label = if n == set.episodes.len() {
+            set.split.name().to_string()
+        } else {
+            format!("{} (first {n})", set.split.name())
+        };
+        let outcomes: Vec<Outcome> = match agent {
+            "random" | "oracle" => {
+                let mut out = Vec::with_capacity(n);
+                for (i, e) in episodes.iter().enumerate() {
+                    let (o, _) = if agent == "random" {
+                        run_episode(
+                            &worlds[&e.scene],
+                            &mut RandomAgent::new(),
+                            e,
+                            episode_seed(0, i),
+                        )?
+                    } else {
+                        run_episode(
+                            &worlds[&e.scene],
+                            &mut OracleAgent::default(),
+                            e,
+                            episode_seed(0, i),
+                        )?
+                    };
+                    out.push(o);
+                    progress(i + 1, n);
+                }
+                out
+            }
+            "human" => return Err("the evaluator runs agents, not people".into()),
+            name => {
+                self.driver(name)?;
+                let policy = &self.policies[name].policy;
+                let cache = self.cache.as_mut().ok_or("load the encoder first")?;
+                let mut done = 0;
+                run_policy_episodes(
+                    policy,
+                    cache,
+                    &self.words,
+                    &worlds,
+                    episodes,
+                    0,
+                    EVAL_BATCH,
+                    &self.device,
+                    |k| {
+                        done += k;
+                        progress(done, n)
+                    },
+                )
+                .into_iter()
+                .map(|(o, _)| o)
+                .collect()
+            }
+        };
+        Ok(Report::new(agent, &label, &outcomes))
+    }
+
+    /// Room types, their targets and scenes per split, and the action names.
+    pub fn catalog(&self) -> serde_json::Value {
+        let rooms: Vec<serde_json::Value> = RoomType::ALL
+            .iter()
+            .map(|&room| {
+                let scenes = |split: Split| -> Vec<String> {
+                    SceneId::all_in(split)
+                        .into_iter()
+                        .filter(|id| id.room == room)
+                        .map(|id| id.to_string())
+                        .collect()
+                };
+                serde_json::json!({
+                    "name": room.name(),
+                    "title": room.title(),
+                    "targets": room.targets().iter().map(|c| c.name()).collect::<Vec<_>>(),
+                    "scenes": {
+                        "train": scenes(Split::Train),
+                        "val": scenes(Split::Val),
+                        "test": scenes(Split::Test),
+                    },
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "rooms": rooms,
+            "actions": Action::ALL.iter().map(|a| a.name()).collect::<Vec<_>>(),
+        })
+    }
+}

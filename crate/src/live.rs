@@ -1,0 +1,376 @@
+//! One episode played step by step, for the page's live view: by a trained policy, the Random
+//! or Oracle agent, or a person. Each step reports what the page draws (action distribution,
+//! attention maps, β, pose, outcome). A policy samples its actions exactly as
+//! [`run_policy_episodes`](crate::rollout::run_policy_episodes) does, from the stream
+//! `episode_seed(seed, index)`, so a fixed episode replays the evaluator's trajectory.
+
+use crate::agents::{Agent, OracleAgent, RandomAgent};
+use crate::encoder::FEATURE_DIM;
+use crate::env::{Env, EnvConfig};
+use crate::episodes::Episode;
+use crate::model::{Policy, Recurrent, CELLS};
+use crate::rng::Rng;
+use crate::rollout::{sample_action, to_vec, word_batch, FeatureCache};
+use crate::rules::{spl, Action, Pose};
+use crate::words::WordVectors;
+use crate::world::World;
+use burn::prelude::*;
+use burn::tensor::activation::softmax;
+use serde::Serialize;
+use std::sync::Arc;
+
+/// Who chooses the actions of a live episode.
+pub enum Driver {
+    /// A trained policy (named by the caller, who owns it) with its recurrent state.
+    Policy {
+        name: String,
+        recurrent: Box<Recurrent>,
+    },
+    Random(RandomAgent),
+    Oracle(OracleAgent),
+    /// Actions come from the caller (keyboard).
+    Human,
+}
+
+impl Driver {
+    pub fn name(&self) -> &str {
+        match self {
+            Driver::Policy { name, .. } => name,
+            Driver::Random(_) => "random",
+            Driver::Oracle(_) => "oracle",
+            Driver::Human => "human",
+        }
+    }
+}
+
+/// The attention of one step (SPEC §4, eqs. 2–9): 49 cells each, row-major from the top-left
+/// of the view, and β.
+#[derive(Clone, Debug, Serialize)]
+pub struct MapsView {
+    pub p: Vec<f32>,
+    pub p_g: Vec<f32>,
+    pub p_a: Vec<f32>,
+    pub p_m: Vec<f32>,
+    pub beta: Vec<f32>,
+}
+
+/// What one step did and where the episode stands.
+#[derive(Clone, Debug, Serialize)]
+pub struct StepView {
+    /// Actions taken so far (P when done).
+    pub step: u32,
+    pub action: &'static str,
+    /// Whether the action did what it says (a blocked MoveAhead fails).
+    pub action_ok: bool,
+    /// The policy's action distribution in SAVN's order, when a policy chose.
+    pub probs: Option<Vec<f32>>,
+    /// The attention of the step, for policies that have one (not the baseline).
+    pub maps: Option<MapsView>,
+    pub pose: Pose,
+    pub target_visible: bool,
+    pub done: bool,
+    pub success: bool,
+    /// Optimal length L.
+    pub optimal: u32,
+    pub spl: f64,
+    pub cap: u32,
+}
+
+pub struct LiveRun {
+    world: Arc<World>,
+    episode: Episode,
+    env: Env,
+    driver: Driver,
+    rng: Rng,
+    done: bool,
+    success: bool,
+}
+
+impl LiveRun {
+    /// Starts `episode` on `world`; `seed` is the episode's action stream
+    /// (`episode_seed(base, index)` for a fixed episode).
+    pub fn new(
+        world: Arc<World>,
+        episode: Episode,
+        mut driver: Driver,
+        seed: u64,
+    ) -> Result<LiveRun, String> {
+        let mut env = Env::new(
+            world.clone(),
+            EnvConfig {
+                frame_size: 0,
+                training: false,
+            },
+        );
+        env.reset(&episode)?;
+        match &mut driver {
+            Driver::Random(a) => a.begin(&world, &episode, seed),
+            Driver::Oracle(a) => a.begin(&world, &episode, seed),
+            _ => {}
+        }
+        Ok(LiveRun {
+            world,
+            episode,
+            env,
+            driver,
+            rng: Rng::new(seed),
+            done: false,
+            success: false,
+        })
+    }
+
+    pub fn world(&self) -> &Arc<World> {
+        &self.world
+    }
+    pub fn episode(&self) -> &Episode {
+        &self.episode
+    }
+    pub fn driver(&self) -> &Driver {
+        &self.driver
+    }
+    pub fn pose(&self) -> Pose {
+        self.env.pose()
+    }
+    pub fn path(&self) -> &[Pose] {
+        &self.env.path
+    }
+    pub fn done(&self) -> bool {
+        self.done
+    }
+
+    /// The episode's state before any step (or now), with no action.
+    pub fn view(&self) -> StepView {
+        self.view_of(None, true, None, None)
+    }
+
+    fn view_of(
+        &self,
+        action: Option<Action>,
+        action_ok: bool,
+        probs: Option<Vec<f32>>,
+        maps: Option<MapsView>,
+    ) -> StepView {
+        let taken = self.env.steps();
+        StepView {
+            step: taken,
+            action: action.map(|a| a.name()).unwrap_or(""),
+            action_ok,
+            probs,
+            maps,
+            pose: self.env.pose(),
+            target_visible: self.env.target_visible(),
+            done: self.done,
+            success: self.success,
+            optimal: self.episode.optimal,
+            spl: if self.done {
+                spl(self.success, self.episode.optimal, taken)
+            } else {
+                0.0
+            },
+            cap: self.env.cap(),
+        }
+    }
+
+    /// One step. A policy run needs its policy and the encoder's feature cache (`model`); a
+    /// human run needs `given`. An agent run refuses a given action, and a finished run any step.
+    pub fn step(
+        &mut self,
+        model: Option<(&Policy, &mut FeatureCache)>,
+        words: &WordVectors,
+        given: Option<Action>,
+    ) -> Result<StepView, String> {
+        if self.done {
+            return Err("the episode has ended; start another".into());
+        }
+        let obs_unused = crate::env::Observation {
+            rgb: Vec::new(),
+            frame_size: 0,
+            target: self.episode.target,
+        };
+        let (action, probs, maps) = match (&mut self.driver, given) {
+            (Driver::Human, Some(a)) => (a, None, None),
+            (Driver::Human, None) => return Err("a human run needs an action".into()),
+            (d, Some(_)) => {
+                return Err(format!(
+                    "the {} agent chooses its own actions; start a human run to play",
+                    d.name()
+                ))
+            }
+            (Driver::Random(a), None) => (a.act(&self.world, &self.env, &obs_unused), None, None),
+            (Driver::Oracle(a), None) => (a.act(&self.world, &self.env, &obs_unused), None, None),
+            (Driver::Policy { recurrent, name }, None) => {
+                let (policy, cache) =
+                    model.ok_or_else(|| format!("no weights loaded for '{name}'"))?;
+                let device = recurrent.h.device();
+                let state = self
+                    .world
+                    .state(self.env.pose())
+                    .ok_or("the agent left the grid")?;
+                let feats = Tensor::<3>::from_data(
+                    burn::tensor::TensorData::new(
+                        cache.gather(&[(&self.world, state)]),
+                        [1, CELLS, FEATURE_DIM],
+                    ),
+                    &device,
+                );
+                let word = word_batch(words, &[self.episode.target], &device);
+                let out = policy.step(feats, word, recurrent, None);
+                let probs = to_vec(softmax(out.logits, 1));
+                let a = Action::ALL[sample_action(&probs, &mut self.rng)];
+                let m = &out.maps;
+                // The baseline has no attention: its uniform placeholder maps are not shown.
+                let has_attention = policy.config.kind != crate::model::ModelKind::Baseline;
+                let maps = has_attention.then(|| MapsView {
+                    p: to_vec(m.p.clone()),
+                    p_g: to_vec(m.p_g.clone()),
+                    p_a: to_vec(m.p_a.clone()),
+                    p_m: to_vec(m.p_m.clone()),
+                    beta: to_vec(m.beta.clone()),
+                });
+                **recurrent = out.state;
+                (a, Some(probs), maps)
+            }
+        };
+        let step = self.env.step(action)?;
+        if step.terminated || step.truncated {
+            self.done = true;
+            self.success = step.info.success;
+        }
+        Ok(self.view_of(Some(action), step.info.action_ok, probs, maps))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::agents::episode_seed;
+    use crate::artifacts::{load_encoder, load_policy, Manifest};
+    use crate::episodes::fixed_set;
+    use crate::rollout::run_policy_episodes;
+    use crate::scene::Split;
+    use std::collections::HashMap;
+
+    fn shipped(name: &str) -> (Manifest, Vec<u8>) {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
+        let m = Manifest::from_json(
+            &std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap(),
+        )
+        .unwrap();
+        (m, std::fs::read(dir.join(format!("{name}.bpk"))).unwrap())
+    }
+
+    /// The live stepper (batch 1) replays the batched evaluator's actions on fixed test episodes.
+    #[test]
+    fn live_policy_replays_the_evaluator() {
+        let device = Device::flex();
+        let words = WordVectors::builtin();
+        let (em, eb) = shipped("encoder");
+        let (pm, pb) = shipped("ours");
+        let policy = load_policy(&pm, &pb, None, words.id(), &device).unwrap();
+        let set = fixed_set(Split::Test).unwrap();
+        // Every 10th test episode: 100 episodes over all 20 test scenes.
+        let picks: Vec<usize> = (0..set.episodes.len()).step_by(10).collect();
+        let worlds: HashMap<_, _> = picks
+            .iter()
+            .map(|&i| set.episodes[i].scene)
+            .map(|id| (id, Arc::new(World::generate(id))))
+            .collect();
+        let mut cache = FeatureCache::new(load_encoder(&em, &eb, &device).unwrap(), device.clone());
+        let episodes: Vec<Episode> = picks.iter().map(|&i| set.episodes[i].clone()).collect();
+        // Lockstep batches of 25 (the evaluator's way), then each episode alone, live.
+        let batched = run_policy_episodes(
+            &policy,
+            &mut cache,
+            &words,
+            &worlds,
+            &episodes,
+            0,
+            25,
+            &device,
+            |_| {},
+        );
+        let mut steps = 0;
+        for (k, ep) in episodes.iter().enumerate() {
+            let mut run = LiveRun::new(
+                worlds[&ep.scene].clone(),
+                ep.clone(),
+                Driver::Policy {
+                    name: "ours".into(),
+                    recurrent: Box::new(Recurrent::zeros(1, &device)),
+                },
+                episode_seed(0, k),
+            )
+            .unwrap();
+            let mut live = Vec::new();
+            while !run.done() {
+                let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();
+                live.push(v.action);
+                let maps = v.maps.expect("a policy step has maps");
+                for m in [&maps.p, &maps.p_g, &maps.p_a, &maps.p_m] {
+                    let total: f32 = m.iter().sum();
+                    assert!(
+                        m.len() == CELLS && (total - 1.0).abs() < 1e-4,
+                        "sums to {total}"
+                    );
+                }
+            }
+            let names: Vec<&str> = batched[k].1.iter().map(|a| a.name()).collect();
+            assert_eq!(live, names, "episode {k} ({})", ep.scene);
+            steps += live.len();
+        }
+        assert!(steps > 100, "only {steps} steps compared");
+    }
+
+    #[test]
+    fn runs_refuse_wrong_inputs() {
+        let set = fixed_set(Split::Test).unwrap();
+        let ep = set.episodes[0].clone();
+        let world = Arc::new(World::generate(ep.scene));
+        let device = Device::flex();
+        let words = WordVectors::builtin();
+        let mut human = LiveRun::new(world.clone(), ep.clone(), Driver::Human, 0).unwrap();
+        assert!(human
+            .step(None, &words, None)
+            .unwrap_err()
+            .contains("needs an action"));
+        let mut random = LiveRun::new(
+            world.clone(),
+            ep.clone(),
+            Driver::Random(RandomAgent::new()),
+            0,
+        )
+        .unwrap();
+        assert!(random
+            .step(None, &words, Some(Action::MoveAhead))
+            .unwrap_err()
+            .contains("chooses its own actions"));
+        let mut policy = LiveRun::new(
+            world.clone(),
+            ep.clone(),
+            Driver::Policy {
+                name: "ours".into(),
+                recurrent: Box::new(Recurrent::zeros(1, &device)),
+            },
+            0,
+        )
+        .unwrap();
+        assert!(policy
+            .step(None, &words, None)
+            .unwrap_err()
+            .contains("no weights"));
+        let v = human.step(None, &words, Some(Action::Done)).unwrap();
+        assert!(v.done && v.step == 1);
+        assert!(human
+            .step(None, &words, Some(Action::Done))
+            .unwrap_err()
+            .contains("ended"));
+        // The Oracle's live run is optimal.
+        let mut oracle =
+            LiveRun::new(world, ep.clone(), Driver::Oracle(OracleAgent::default()), 0).unwrap();
+        let mut last = oracle.view();
+        while !oracle.done() {
+            last = oracle.step(None, &words, None).unwrap();
+        }
+        assert!(last.success && last.step == ep.optimal && (last.spl - 1.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,162 @@
+// The page in a real browser (Debian's chromium driven by playwright-core): it loads with no
+// console errors, a trained agent plays an episode to the end with its attention and map drawn,
+// two agents play side by side, human keys move the agent, the evaluator finishes a small set and
+// shows a table, and a missing weights file shows a message instead of a blank page.
+// Usage: node tests/browser.mjs [screenshot-dir]   (needs pkg/ built by scripts/build_web.sh)
+import { chromium } from 'playwright-core';
+import { spawn } from 'node:child_process';
+import { mkdtempSync, mkdirSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const root = resolve(fileURLToPath(new URL('..', import.meta.url)));
+const shots = resolve(process.argv[2] || join(root, 'target', 'browser'));
+mkdirSync(shots, { recursive: true });
+const port = 8700 + Math.floor(Math.random() * 200);
+const url = `http://127.0.0.1:${port}/`;
+
+function fail(msg) { throw new Error(msg); }
+function check(cond, msg) { if (!cond) fail(msg); console.log(`ok - ${msg}`); }
+
+const server = spawn(process.execPath, [join(root, 'scripts', 'serve.mjs'), String(port)], { stdio: ['ignore', 'pipe', 'inherit'] });
+await new Promise((ok, bad) => {
+  server.stdout.on('data', (d) => { if (String(d).includes('http://')) ok(); });
+  server.on('exit', (c) => bad(new Error(`server exited ${c}`)));
+});
+
+const profile = mkdtempSync(join(tmpdir(), 'spatial-nav-chromium-'));
+const context = await chromium.launchPersistentContext(profile, {
+  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+  headless: true,
+  viewport: { width: 1280, height: 1100 },
+  args: ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+    '--disable-component-update', '--disable-sync'],
+});
+
+// Pixel statistics of a canvas: distinct colours among sampled pixels.
+async function canvasColours(page, selector) {
+  return page.$eval(selector, (c) => {
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    const seen = new Set();
+    for (let i = 0; i < d.length; i += 4 * 7) seen.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+    return seen.size;
+  });
+}
+
+async function openPage(route) {
+  const page = await context.newPage();
+  const errors = [];
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  if (route) await page.route(route.pattern, route.handler);
+  await page.goto(url);
+  await page.waitForSelector('body[data-ready="1"]', { timeout: 120000 });
+  return { page, errors };
+}
+
+async function playToEnd(page) {
+  await page.fill('#speed', '30');
+  await page.click('#start');
+  await page.click('#play');
+  await page.waitForFunction(() => window.spatialNav.panels.filter((p, k) => k === 0 || !document.getElementById('panel-b').hidden)
+    .every((p) => p.views.at(-1)?.done), null, { timeout: 120000 });
+}
+
+try {
+  const { page, errors } = await openPage();
+  const agents = await page.$$eval('#agent-a option', (os) => os.map((o) => o.value));
+  check(agents.includes('ours') && agents.includes('baseline'), `trained agents offered (${agents.join(', ')})`);
+
+  // A trained agent on a fixed test episode whose native trajectory is long enough to watch.
+  await page.selectOption('#agent-a', 'ours');
+  await page.fill('#episode-index', process.env.EPISODE || '260');
+  await playToEnd(page);
+  const a = await page.evaluate(() => window.spatialNav.panels[0].views);
+  check(a.length >= 2 && a.at(-1).done, `ours played test episode to the end (${a.length - 1} steps)`);
+  const maps = a.filter((v) => v.maps);
+  check(maps.length === a.length - 1, 'every policy step reports attention maps');
+  for (const v of maps) {
+    for (const k of ['p', 'p_g', 'p_a', 'p_m']) {
+      const s = v.maps[k].reduce((x, y) => x + y, 0);
+      if (v.maps[k].length !== 49 || Math.abs(s - 1) > 1e-3) fail(`${k} has ${v.maps[k].length} cells summing to ${s}`);
+    }
+  }
+  check(true, 'p, p_g, p_a and p_m each have 49 cells summing to 1');
+  check(await canvasColours(page, '#panel-a .view') > 50, 'the view with its attention overlay is drawn');
+  check(await canvasColours(page, '#map') > 5, 'the top-down map is drawn');
+  check(await canvasColours(page, '#panel-a .beta') > 2, 'the β chart is drawn');
+  const resultText = await page.textContent('#panel-a .result');
+  check(/SPL/.test(resultText), `the result panel shows the outcome ("${resultText.trim()}")`);
+  await page.screenshot({ path: join(shots, 'episode.png'), fullPage: true });
+
+  // Side by side: ours and the baseline on the same episode, both paths on one map.
+  await page.check('#side-by-side');
+  await page.selectOption('#agent-b', 'baseline');
+  await playToEnd(page);
+  const b = await page.evaluate(() => window.spatialNav.panels[1].views);
+  check(b.length >= 2 && b.at(-1).done, `baseline played the same episode side by side (${b.length - 1} steps)`);
+  check(await canvasColours(page, '#panel-b .view') > 50, 'the second view is drawn');
+  check(b.every((v) => !v.maps), 'the baseline reports no attention (it has none)');
+  await page.screenshot({ path: join(shots, 'side_by_side.png'), fullPage: true });
+  await page.uncheck('#side-by-side');
+
+  // Human play: keys move the agent.
+  await page.selectOption('#agent-a', 'human');
+  await page.click('#start');
+  const before = await page.evaluate(() => window.spatialNav.panels[0].views.at(-1).pose);
+  await page.keyboard.press('ArrowLeft');
+  await page.keyboard.press('PageDown');
+  const after = await page.evaluate(() => window.spatialNav.panels[0].views.at(-1));
+  check(after.step === 2 && after.pose.heading === (before.heading + 7) % 8 && after.pose.horizon === 1,
+    `RotateLeft and LookDown keys moved the agent (heading ${before.heading} -> ${after.pose.heading})`);
+  await page.keyboard.press('Enter');
+  const stats = await page.textContent('#human-stats');
+  check(/1 episode/.test(stats), `the human's score is kept ("${stats}")`);
+
+  // The evaluator in its worker.
+  await page.selectOption('#eval-agent', 'ours');
+  await page.selectOption('#eval-limit', '25');
+  await page.click('#eval-run');
+  await page.waitForSelector('#eval-table table', { timeout: 300000 });
+  const report = JSON.parse(await page.getAttribute('#eval-table', 'data-report'));
+  check(report.episodes === 25 && report.agent === 'ours', `the evaluator finished 25 episodes (Success ${report.overall.success})`);
+  await page.screenshot({ path: join(shots, 'evaluator.png'), fullPage: true });
+  const figures = await page.evaluate(() => {
+    const median = (a) => { const t = a.slice().sort((x, y) => x - y); return t[Math.floor(t.length / 2)]; };
+    const s = window.spatialNav;
+    return { step: median(s.stepTimes), update: median(s.updateTimes), memory: s.wasm.memory.buffer.byteLength };
+  });
+  const workerMemory = Number(await page.getAttribute('#eval-table', 'data-memory'));
+  console.log(`figures: median policy step ${figures.step.toFixed(2)} ms; median page update per agent (step + view + overlay + charts + map) ${figures.update.toFixed(2)} ms; wasm memory: page ${(figures.memory / 2 ** 20).toFixed(1)} MiB, evaluator worker ${(workerMemory / 2 ** 20).toFixed(1)} MiB`);
+  if (process.env.FULL_EVAL) {
+    await page.selectOption('#eval-limit', '');
+    const t = Date.now();
+    await page.click('#eval-run');
+    await page.waitForFunction(() => document.querySelector('#eval-table')?.dataset.report?.includes('"episodes": 1000'), null, { timeout: 1800000 });
+    const full = JSON.parse(await page.getAttribute('#eval-table', 'data-report'));
+    console.log(`full in-browser test evaluation: ${((Date.now() - t) / 1000).toFixed(1)} s, ${full.episodes} episodes, SPL ${full.overall.spl}, Success ${full.overall.success}; worker wasm memory ${(Number(await page.getAttribute('#eval-table', 'data-memory')) / 2 ** 20).toFixed(1)} MiB`);
+    if (process.env.NATIVE_FULL_REPORT) {
+      const { readFileSync } = await import('node:fs');
+      const native = JSON.parse(readFileSync(process.env.NATIVE_FULL_REPORT, 'utf8'));
+      check(JSON.stringify(native.overall) === JSON.stringify(full.overall) && JSON.stringify(native.by_room) === JSON.stringify(full.by_room),
+        'the in-browser 1000-episode table equals the native eval JSON');
+    }
+    await page.screenshot({ path: join(shots, 'evaluator_full.png'), fullPage: true });
+  }
+  check(errors.length === 0, `no console errors${errors.length ? `: ${errors.join(' | ')}` : ''}`);
+  await page.close();
+
+  // A missing weights file: a message, and the rest of the page still works.
+  const broken = await openPage({ pattern: '**/weights/ours.bpk', handler: (r) => r.fulfill({ status: 404, body: 'gone' }) });
+  const msg = await broken.page.textContent('#errors');
+  check(/ours/.test(msg) && /404/.test(msg), `a missing weights file is reported ("${msg.trim()}")`);
+  const left = await broken.page.$$eval('#agent-a option', (os) => os.map((o) => o.value));
+  check(!left.includes('ours') && left.includes('random'), 'the page still offers the other agents');
+  await broken.page.screenshot({ path: join(shots, 'missing_weights.png') });
+  console.log(`screenshots in ${shots}`);
+} finally {
+  await context.close();
+  server.kill();
+  rmSync(profile, { recursive: true, force: true });
+}

@@ -1,0 +1,419 @@
+// The page: loads the wasm crate and the shipped weights, plays episodes live with the
+// attention painted over the agent's view, and runs the evaluator in a worker.
+import init, { Navigator } from './pkg/spatial_nav.js';
+
+const $ = (id) => document.getElementById(id);
+const ACTION_LABELS = { MoveAhead: 'ahead', RotateLeft: 'left', RotateRight: 'right', LookDown: 'down', LookUp: 'up', Done: 'Done' };
+const BETA_COLOURS = ['#e07b00', '#1a9a4a', '#7b3fc4'];
+const BETA_NAMES = ['target β_g', 'action β_a', 'memory β_m'];
+const KEYS = { ArrowUp: 'MoveAhead', ArrowLeft: 'RotateLeft', ArrowRight: 'RotateRight', PageUp: 'LookUp', PageDown: 'LookDown', Enter: 'Done' };
+const VIEW = 300;
+const MAP_PX_PER_M = 52;
+
+const state = {
+  nav: null, catalog: null, episodes: {}, policies: [], panels: [], playing: false, timer: null,
+  human: { episodes: 0, successes: 0, splSum: 0 }, stepTimes: [], updateTimes: [], weightErrors: [],
+  wasm: null,
+};
+window.spatialNav = state; // for the browser test and for curious researchers
+
+function showError(message) {
+  const box = $('errors');
+  box.textContent = (box.textContent ? box.textContent + '\n' : '') + message;
+}
+function setStatus(text) { $('status').textContent = text; }
+window.addEventListener('error', (e) => showError(`Error: ${e.message}`));
+window.addEventListener('unhandledrejection', (e) => showError(`Error: ${e.reason?.message ?? e.reason}`));
+
+async function fetchOk(url) {
+  const r = await fetch(url);
+  if (!r.ok) throw new Error(`${url}: HTTP ${r.status}`);
+  return r;
+}
+async function loadPair(base) {
+  const [m, b] = await Promise.all([fetchOk(`${base}.json`), fetchOk(`${base}.bpk`)]);
+  return [await m.text(), new Uint8Array(await b.arrayBuffer())];
+}
+
+async function loadWeights() {
+  try {
+    const [m, b] = await loadPair('weights/encoder');
+    state.nav.loadEncoder(m, b);
+  } catch (e) {
+    state.weightErrors.push(`encoder: ${e.message}`);
+    showError(`Could not load the encoder weights (${e.message}). Trained agents are unavailable; random, oracle and human play still work.`);
+    return;
+  }
+  for (const name of ['ours', 'baseline']) {
+    try {
+      const [m, b] = await loadPair(`weights/${name}`);
+      state.policies.push(JSON.parse(state.nav.loadPolicy(m, b)));
+    } catch (e) {
+      state.weightErrors.push(`${name}: ${e.message}`);
+      showError(`Could not load the '${name}' weights (${e.message}); that agent is unavailable.`);
+    }
+  }
+}
+
+function fillSelect(sel, values, labels = values, keep = true) {
+  const old = sel.value;
+  sel.innerHTML = '';
+  values.forEach((v, i) => sel.add(new Option(labels[i], v)));
+  if (keep && values.includes(old)) sel.value = old;
+}
+
+function setupControls() {
+  const cat = state.catalog;
+  fillSelect($('room'), cat.rooms.map((r) => r.name), cat.rooms.map((r) => r.title));
+  const roomChanged = () => {
+    const room = cat.rooms.find((r) => r.name === $('room').value);
+    const scenes = [...room.scenes.test, ...room.scenes.val, ...room.scenes.train];
+    fillSelect($('scene'), scenes, scenes.map((s) => `${s} (${splitOf(room, s)})`), false);
+    fillSelect($('target'), room.targets, room.targets, false);
+  };
+  $('room').addEventListener('change', roomChanged);
+  roomChanged();
+  const agents = JSON.parse(state.nav.agents());
+  const label = (a) => {
+    const p = state.policies.find((q) => q.name === a);
+    return p ? `${a} (${(p.parameters / 1e6).toFixed(2)}M params, ${p.training_episodes} episodes)` : a;
+  };
+  fillSelect($('agent-a'), agents, agents.map(label));
+  const others = agents.filter((a) => a !== 'human');
+  fillSelect($('agent-b'), others, others.map(label));
+  if (agents.includes('baseline')) $('agent-b').value = 'baseline';
+  else if (others.includes('random')) $('agent-b').value = 'random';
+  const evalAgents = agents.filter((a) => a !== 'human');
+  fillSelect($('eval-agent'), evalAgents, evalAgents.map(label));
+  $('speed').addEventListener('input', () => { $('speed-label').textContent = $('speed').value; });
+  $('side-by-side').addEventListener('change', () => { $('panel-b').hidden = !$('side-by-side').checked; });
+  const describe = () => {
+    const eps = state.episodes[$('split').value];
+    const i = Number($('episode-index').value);
+    $('episode-index').max = eps.length - 1;
+    const e = eps[i];
+    $('episode-desc').textContent = e ? `${e.scene}: find ${e.target} (L = ${e.L})` : `choose 0–${eps.length - 1}`;
+  };
+  $('split').addEventListener('change', describe);
+  $('episode-index').addEventListener('input', describe);
+  describe();
+  $('start').addEventListener('click', () => guard(startEpisode));
+  $('step').addEventListener('click', () => guard(() => { pause(); stepAll(); }));
+  $('play').addEventListener('click', () => (state.playing ? pause() : play()));
+  document.addEventListener('keydown', onKey);
+  $('eval-run').addEventListener('click', runEvaluator);
+}
+
+function splitOf(room, scene) {
+  return room.scenes.test.includes(scene) ? 'test' : room.scenes.val.includes(scene) ? 'val' : 'train';
+}
+
+function guard(f) {
+  try { f(); } catch (e) { showError(e.message ?? String(e)); pause(); }
+}
+
+function makePanel(el) {
+  el.append($('panel-template').content.cloneNode(true));
+  const panel = {
+    el, run: null, agent: null, views: [], attention: 'p',
+    view: el.querySelector('.view'), probs: el.querySelector('.probs'), beta: el.querySelector('.beta'),
+    result: el.querySelector('.result'), name: el.querySelector('.agent-name'),
+    range: el.querySelector('.range'),
+  };
+  const group = `att-${el.id}`;
+  el.querySelectorAll('.toggles input').forEach((input) => {
+    input.name = group;
+    input.addEventListener('change', () => { panel.attention = input.value; drawPanel(panel); });
+  });
+  return panel;
+}
+
+function activePanels() {
+  return $('side-by-side').checked ? state.panels : state.panels.slice(0, 1);
+}
+
+function startEpisode() {
+  pause();
+  for (const p of state.panels) {
+    if (p.run !== null) state.nav.close(p.run);
+    p.run = null; p.views = [];
+  }
+  const mode = document.querySelector('input[name=mode]:checked').value;
+  const agents = [$('agent-a').value, $('agent-b').value];
+  activePanels().forEach((p, k) => {
+    p.agent = agents[k];
+    if (mode === 'fixed') {
+      p.run = state.nav.startFixed(p.agent, $('split').value, Number($('episode-index').value));
+    } else {
+      p.run = state.nav.startCustom(p.agent, $('scene').value, $('target').value, undefined, undefined, undefined, Number($('seed').value) >>> 0);
+    }
+    p.views.push(JSON.parse(state.nav.view(p.run)));
+    p.name.textContent = `${k === 0 ? 'A' : 'B'}: ${p.agent}`;
+  });
+  $('map-a-label').textContent = `A: ${agents[0]}`;
+  $('map-b-label').textContent = $('side-by-side').checked ? `B: ${agents[1]}` : 'B: —';
+  const human = agents[0] === 'human';
+  $('play').disabled = human;
+  $('step').disabled = human;
+  drawAll();
+  setStatus(human ? 'Your turn: use the arrow keys, PageUp/PageDown and Enter.' : 'Ready: press Play or Step.');
+  if (human) document.activeElement?.blur();
+}
+
+function stepPanel(p, action) {
+  if (p.run === null || p.views.at(-1).done) return false;
+  const t = performance.now();
+  const v = JSON.parse(state.nav.step(p.run, action));
+  state.stepTimes.push(performance.now() - t);
+  p.views.push(v);
+  if (v.done && p.agent === 'human') {
+    state.human.episodes += 1;
+    state.human.successes += v.success ? 1 : 0;
+    state.human.splSum += v.spl;
+    const h = state.human;
+    $('human-stats').textContent = `You: ${h.episodes} episode${h.episodes > 1 ? 's' : ''}, Success ${(100 * h.successes / h.episodes).toFixed(1)}%, SPL ${(100 * h.splSum / h.episodes).toFixed(1)}%.`;
+  }
+  return true;
+}
+
+function stepAll() {
+  const t = performance.now();
+  let moved = false;
+  for (const p of activePanels()) if (p.agent !== 'human') moved = stepPanel(p) || moved;
+  drawAll();
+  // Whole page update per agent: policy step, view, overlay, charts and map.
+  if (moved) state.updateTimes.push((performance.now() - t) / activePanels().length);
+  if (!moved || activePanels().every((p) => p.views.at(-1)?.done)) {
+    pause();
+    setStatus('Episode over. Start another, or change the agents.');
+  }
+  return moved;
+}
+
+function play() {
+  if (!state.panels[0].run) startEpisode();
+  state.playing = true;
+  $('play').textContent = 'Pause';
+  const tick = () => {
+    if (!state.playing) return;
+    let ok = false;
+    guard(() => { ok = stepAll(); });
+    if (ok && state.playing) state.timer = setTimeout(tick, 1000 / Number($('speed').value));
+  };
+  tick();
+}
+
+function pause() {
+  state.playing = false;
+  clearTimeout(state.timer);
+  $('play').textContent = 'Play';
+}
+
+function onKey(e) {
+  const action = KEYS[e.key];
+  const a = state.panels[0];
+  if (!action || a.agent !== 'human' || a.run === null) return;
+  if (['INPUT', 'SELECT'].includes(document.activeElement?.tagName) && e.key !== 'Enter') return;
+  e.preventDefault();
+  guard(() => {
+    if (stepPanel(a, action)) drawAll();
+    const v = a.views.at(-1);
+    if (v.done) setStatus(v.success ? 'Found it! Press Start for another episode.' : 'Not this time. Press Start to try again.');
+  });
+}
+
+// ---- drawing ----
+
+function drawAll() {
+  for (const p of activePanels()) drawPanel(p);
+  drawMap();
+}
+
+function colourmap(t) {
+  // A perceptual "inferno"-like ramp from transparent dark purple to bright yellow.
+  const stops = [[0, 0, 4], [87, 16, 110], [188, 55, 84], [249, 142, 9], [252, 255, 164]];
+  const x = Math.min(0.9999, Math.max(0, t)) * (stops.length - 1);
+  const i = Math.floor(x), f = x - i;
+  return stops[i].map((c, k) => Math.round(c + f * (stops[i + 1][k] - c)));
+}
+
+function drawPanel(p) {
+  if (p.run === null) return;
+  const ctx = p.view.getContext('2d');
+  const frame = state.nav.frame(p.run, VIEW);
+  ctx.putImageData(new ImageData(frame.data, frame.width, frame.height), 0, 0);
+  const v = p.views.at(-1);
+  const last = [...p.views].reverse().find((x) => x.maps);
+  p.range.textContent = '';
+  if (last && p.attention !== 'none') {
+    // Min–max scaled so the map's structure shows even when it is close to uniform (1/49);
+    // the range below says how peaked it really is.
+    const cells = last.maps[p.attention];
+    const max = Math.max(...cells), min = Math.min(...cells);
+    const span = max - min > 1e-6 ? max - min : 1;
+    const small = document.createElement('canvas');
+    small.width = 7; small.height = 7;
+    const sctx = small.getContext('2d');
+    const img = sctx.createImageData(7, 7);
+    cells.forEach((c, i) => {
+      const t = (c - min) / span;
+      const [r, g, b] = colourmap(t);
+      img.data.set([r, g, b, Math.round(215 * t)], 4 * i);
+    });
+    sctx.putImageData(img, 0, 0);
+    ctx.save();
+    ctx.imageSmoothingEnabled = true;
+    ctx.imageSmoothingQuality = 'high';
+    ctx.drawImage(small, 0, 0, VIEW, VIEW);
+    ctx.restore();
+    p.range.textContent = `${p.attention} from ${min.toFixed(4)} to ${max.toFixed(4)} (uniform = ${(1 / 49).toFixed(4)}); step ${last.step}`;
+  } else if (p.agent !== 'human' && p.agent !== 'random' && p.agent !== 'oracle' && p.views.length > 1 && !last) {
+    p.range.textContent = `${p.agent} has no spatial attention`;
+  }
+  drawProbs(p, v);
+  drawBeta(p);
+  const steps = `step ${v.step} / ${v.cap} · L = ${v.L ?? v.optimal}`;
+  const seen = v.target_visible ? ' · target visible' : '';
+  let out = `${steps}${seen}`;
+  if (v.action) out += ` · last action ${v.action}${v.action_ok ? '' : ' (blocked)'}`;
+  if (v.done) {
+    out += `<br><span class="${v.success ? 'ok' : 'fail'}">${v.success ? 'Success' : 'Failure'}</span> · P = ${v.step} · L = ${v.optimal} · SPL = ${(100 * v.spl).toFixed(1)}%`;
+  }
+  p.result.innerHTML = out;
+}
+
+function drawProbs(p, v) {
+  const ctx = p.probs.getContext('2d');
+  const { width: w, height: h } = p.probs;
+  ctx.clearRect(0, 0, w, h);
+  const actions = state.catalog.actions;
+  const probs = v.probs ?? null;
+  const bw = w / actions.length;
+  ctx.font = '11px system-ui';
+  ctx.textAlign = 'center';
+  actions.forEach((a, i) => {
+    const q = probs ? probs[i] : 0;
+    const bh = (h - 30) * q;
+    ctx.fillStyle = v.action === a ? '#2458c8' : '#9db3e0';
+    ctx.fillRect(i * bw + 6, h - 18 - bh, bw - 12, bh);
+    ctx.fillStyle = '#1d1f23';
+    ctx.fillText(ACTION_LABELS[a], i * bw + bw / 2, h - 5);
+    if (probs) ctx.fillText(q.toFixed(2), i * bw + bw / 2, h - 22 - bh);
+  });
+  if (!probs) {
+    ctx.fillStyle = '#5b6270';
+    ctx.fillText(p.agent === 'human' ? 'you choose' : `${p.agent} has no action distribution`, w / 2, h / 2);
+  }
+}
+
+function drawBeta(p) {
+  const ctx = p.beta.getContext('2d');
+  const { width: w, height: h } = p.beta;
+  ctx.clearRect(0, 0, w, h);
+  const rows = p.views.filter((v) => v.maps && v.maps.beta.some((b) => b !== 0)).map((v) => {
+    const a = v.maps.beta.map(Math.abs);
+    const s = a.reduce((x, y) => x + y, 0) || 1;
+    return a.map((x) => x / s);
+  });
+  ctx.strokeStyle = '#d9dde3';
+  ctx.strokeRect(24.5, 4.5, w - 30, h - 24);
+  ctx.fillStyle = '#5b6270';
+  ctx.font = '10px system-ui';
+  ctx.fillText('1', 12, 12); ctx.fillText('0', 12, h - 20);
+  if (!rows.length) {
+    ctx.fillText(p.views.length > 1 ? 'no β for this agent' : 'β appears as the policy acts', 40, h / 2);
+    return;
+  }
+  const n = Math.max(rows.length, 2);
+  const x = (i) => 25 + (w - 31) * (i / (n - 1));
+  const y = (q) => 4 + (h - 24) * (1 - q);
+  for (let k = 0; k < 3; k++) {
+    ctx.strokeStyle = BETA_COLOURS[k];
+    ctx.lineWidth = 2;
+    ctx.beginPath();
+    rows.forEach((r, i) => (i ? ctx.lineTo(x(i), y(r[k])) : ctx.moveTo(x(i), y(r[k]))));
+    if (rows.length === 1) ctx.lineTo(x(1), y(rows[0][k]));
+    ctx.stroke();
+    ctx.fillStyle = BETA_COLOURS[k];
+    ctx.fillText(BETA_NAMES[k], 30 + k * 82, h - 6);
+  }
+}
+
+function drawMap() {
+  const [a, b] = state.panels;
+  if (a.run === null) return;
+  const other = $('side-by-side').checked && b.run !== null ? b.run : undefined;
+  const im = state.nav.map(a.run, other, MAP_PX_PER_M);
+  const c = $('map');
+  c.width = im.width; c.height = im.height;
+  c.getContext('2d').putImageData(new ImageData(im.data, im.width, im.height), 0, 0);
+}
+
+// ---- evaluator ----
+
+let worker = null;
+function runEvaluator() {
+  const agent = $('eval-agent').value;
+  const split = $('eval-split').value;
+  const limit = $('eval-limit').value ? Number($('eval-limit').value) : undefined;
+  $('eval-run').disabled = true;
+  $('eval-progress').hidden = false;
+  $('eval-progress').value = 0;
+  $('eval-status').textContent = 'starting the worker…';
+  $('eval-table').innerHTML = '';
+  worker ??= new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
+  const started = performance.now();
+  worker.onmessage = ({ data }) => {
+    if (data.type === 'progress') {
+      $('eval-progress').value = data.done / data.total;
+      const secs = (performance.now() - started) / 1000;
+      $('eval-status').textContent = `${data.phase ?? 'episodes'} ${data.done}/${data.total} · ${secs.toFixed(0)} s`;
+    } else if (data.type === 'report') {
+      const secs = (performance.now() - started) / 1000;
+      $('eval-status').textContent = `done in ${secs.toFixed(1)} s`;
+      $('eval-table').innerHTML = reportTable(JSON.parse(data.report));
+      $('eval-table').dataset.report = data.report;
+      $('eval-table').dataset.seconds = secs.toFixed(1);
+      $('eval-table').dataset.memory = data.memory;
+      $('eval-run').disabled = false;
+    } else if (data.type === 'error') {
+      $('eval-status').textContent = '';
+      showError(`Evaluator: ${data.message}`);
+      $('eval-run').disabled = false;
+    }
+  };
+  worker.postMessage({ agent, split, limit });
+}
+
+function reportTable(r) {
+  const fmt = (x) => x.toFixed(2);
+  const row = (name, s) => `<tr><td>${name}</td><td>${s.episodes}</td><td>${fmt(s.spl)}</td><td>${fmt(s.success)}</td><td>${fmt(s.spl_l5)}</td><td>${fmt(s.success_l5)}</td><td>${s.episodes_l5}</td></tr>`;
+  const rooms = Object.entries(r.by_room).map(([k, s]) => row(k, s)).join('');
+  return `<table><caption>${r.agent} on ${r.split} (${r.episodes} episodes)</caption>
+    <tr><th>scope</th><th>episodes</th><th>SPL</th><th>Success</th><th>SPL L≥5</th><th>Success L≥5</th><th>episodes L≥5</th></tr>
+    ${row('all', r.overall)}${rooms}</table>`;
+}
+
+// ---- start ----
+
+async function main() {
+  try {
+    state.wasm = await init();
+  } catch (e) {
+    setStatus('Could not start.');
+    showError(`The WebAssembly module failed to load (${e.message}). Build it with scripts/demo.sh, which writes pkg/.`);
+    return;
+  }
+  state.nav = new Navigator();
+  setStatus('Loading the shipped weights…');
+  await loadWeights();
+  state.catalog = JSON.parse(state.nav.catalog());
+  for (const split of ['test', 'val']) state.episodes[split] = JSON.parse(state.nav.episodes(split));
+  state.panels = [makePanel($('panel-a')), makePanel($('panel-b'))];
+  setupControls();
+  const loaded = state.policies.map((p) => p.name).join(', ') || 'no trained agents';
+  setStatus(`Ready (${loaded}). Choose an episode and press Start.`);
+  document.body.dataset.ready = '1';
+}
+
+main();
