@@ -21,6 +21,8 @@ cargo fmt --all -- --check
 
 step "clippy"
 cargo clippy --release --all-targets -- -D warnings
+# The page API (web.rs) exists only for wasm32.
+cargo clippy --release --target wasm32-unknown-unknown --no-default-features --features web --lib -- -D warnings
 
 step "cargo test (release)"
 cargo test --release

@@ -14,7 +14,8 @@ pub struct MapOverlay {
     pub agent: Option<Pose>,
     pub start: Option<Pose>,
     pub path: Vec<Pose>,
-    /// A second path (e.g. another agent on the same episode), drawn in another colour.
+    /// A second path (e.g. another agent on the same episode), drawn in another colour; its
+    /// agent is drawn at the path's end.
     pub other_path: Vec<Pose>,
     pub target: Option<ObjectClass>,
     pub legend: bool,
@@ -174,8 +175,11 @@ pub fn top_down(world: &World, overlay: &MapOverlay, px_per_m: f32) -> Image {
             [0, 0, 0],
         );
     }
+    if let Some(&other) = overlay.other_path.last() {
+        draw_agent(&mut im, &f, other, OTHER_PATH_COLOUR);
+    }
     if let Some(agent) = overlay.agent {
-        draw_agent(&mut im, &f, agent);
+        draw_agent(&mut im, &f, agent, [200, 0, 0]);
     }
     if overlay.legend {
         let lx = map_w as i64 + 4;
@@ -219,7 +223,7 @@ fn pose_px(f: &Frame2D, p: Pose) -> (f32, f32) {
 }
 
 /// Agent triangle and its 90° view cone out to the 1 m visibility distance.
-fn draw_agent(im: &mut Image, f: &Frame2D, p: Pose) {
+fn draw_agent(im: &mut Image, f: &Frame2D, p: Pose, colour: [u8; 3]) {
     let (x, z) = p.position();
     let a = (p.heading as f32) * std::f32::consts::FRAC_PI_4;
     let dir = |ang: f32, r: f32| f.px(x + ang.sin() * r, z + ang.cos() * r);
@@ -232,7 +236,7 @@ fn draw_agent(im: &mut Image, f: &Frame2D, p: Pose) {
     let tip = dir(a, 0.22);
     let l = dir(a + 2.5, 0.15);
     let r = dir(a - 2.5, 0.15);
-    im.fill_polygon(&[tip, l, r], [200, 0, 0], 1.0);
+    im.fill_polygon(&[tip, l, r], colour, 1.0);
     if p.horizon > 0 {
         let (cx, cy) = f.px(x, z);
         im.stroke_rect(
