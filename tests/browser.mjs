@@ -147,12 +147,24 @@ try {
   check(errors.length === 0, `no console errors${errors.length ? `: ${errors.join(' | ')}` : ''}`);
   await page.close();
 
-  // A missing weights file: a message, and the rest of the page still works.
-  const broken = await openPage({ pattern: '**/weights/ours.bpk', handler: (r) => r.fulfill({ status: 404, body: 'gone' }) });
+  // A missing and a corrupt weights file: messages, and the rest of the page still works.
+  const broken = await openPage({
+    pattern: /weights\/(ours|baseline)\.bpk$/,
+    handler: (r) => (r.request().url().includes('ours')
+      ? r.fulfill({ status: 404, body: 'gone' })
+      : r.fulfill({ status: 200, body: Buffer.alloc(4096, 7) })),
+  });
   const msg = await broken.page.textContent('#errors');
-  check(/ours/.test(msg) && /404/.test(msg), `a missing weights file is reported ("${msg.trim()}")`);
+  check(/'ours'/.test(msg) && /404/.test(msg), 'a missing weights file is reported');
+  check(/'baseline'/.test(msg) && /corrupt or truncated|SHA-256/.test(msg), 'a corrupt weights file is reported');
+  console.log(`  messages: ${msg.trim().replace(/\n/g, ' | ')}`);
   const left = await broken.page.$$eval('#agent-a option', (os) => os.map((o) => o.value));
-  check(!left.includes('ours') && left.includes('random'), 'the page still offers the other agents');
+  check(!left.includes('ours') && !left.includes('baseline') && left.includes('random'), 'the page still offers the other agents');
+  await broken.page.selectOption('#agent-a', 'random');
+  await broken.page.click('#start');
+  await broken.page.click('#step');
+  const steps = await broken.page.evaluate(() => window.spatialNav.panels[0].views.length);
+  check(steps === 2, 'and plays with them');
   await broken.page.screenshot({ path: join(shots, 'missing_weights.png') });
   console.log(`screenshots in ${shots}`);
 } finally {
