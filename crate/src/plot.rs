@@ -45,11 +45,14 @@ pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> 
         .iter()
         .flat_map(|s| s.2.iter().map(|p| p.0))
         .fold(1.0f64, f64::max);
-    let ymax = series
+    // A multiple of 5, so the five gridlines fall on whole numbers and their labels are exact.
+    let ymax = (series
         .iter()
         .flat_map(|s| s.2.iter().map(|p| p.1))
         .fold(10.0f64, f64::max)
-        * 1.05;
+        / 5.0)
+        .ceil()
+        * 5.0;
     let px = |x: f64| ml + (w - ml - mr) * x / xmax;
     let py = |y: f64| h - mb - (h - mt - mb) * y / ymax;
     let mut svg = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
@@ -110,5 +113,18 @@ mod tests {
         assert!(svg.starts_with("<svg"));
         assert_eq!(svg.matches("<polyline").count(), 2);
         assert!(svg.contains("t &amp; &lt;x&gt;"));
+    }
+
+    #[test]
+    fn y_labels_are_exact_values_of_their_gridlines() {
+        // Data up to 10.4: the axis runs to 15, gridlines every 3.
+        let pts = [(1.0, 2.0), (2.0, 10.4)];
+        let svg = line_plot("t", "x", "y", &[("a", "#000", &pts)]);
+        let labels: Vec<&str> = svg
+            .split("text-anchor=\"end\">")
+            .skip(1)
+            .map(|t| t.split('<').next().unwrap())
+            .collect();
+        assert_eq!(labels, ["0", "3", "6", "9", "12", "15"]);
     }
 }

@@ -87,6 +87,9 @@ struct Args {
     /// Frames for encoder pretraining (train scenes) and its validation (val scenes).
     #[arg(long, default_value_t = 16_000)]
     encoder_frames: usize,
+    /// Only redraw <run-dir>/curve.svg from its log.jsonl (title from --model and --seed), then exit.
+    #[arg(long)]
+    replot: bool,
     /// Encoder pretraining epochs.
     #[arg(long, default_value_t = 4)]
     encoder_epochs: usize,
@@ -168,8 +171,29 @@ fn write_artifact(dir: &Path, name: &str, manifest: &Manifest, bytes: &[u8]) -> 
     )
 }
 
+/// The process's peak resident memory (VmHWM), MiB; `None` where /proc is unavailable.
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
 fn run(args: Args) -> Result<(), String> {
     let kind = ModelKind::parse(&args.model)?;
+    if args.replot {
+        let run_dir = args
+            .run_dir
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(format!("runs/{}-s{}", kind.name(), args.seed)));
+        let log_path = run_dir.join("log.jsonl");
+        let text = std::fs::read_to_string(&log_path)
+            .map_err(|e| format!("cannot read {}: {e}", log_path.display()))?;
+        let svg = learning_curve_svg(&text, &format!("{} (seed {})", kind.name(), args.seed));
+        write_atomic(&run_dir.join("curve.svg"), svg.as_bytes())?;
+        println!("wrote {}", run_dir.join("curve.svg").display());
+        return Ok(());
+    }
     let device = backend_device(&args.backend)?;
     if !["all", "encoder", "policy"].contains(&args.stage.as_str()) {
         return Err(format!(
@@ -558,6 +582,7 @@ fn train_policy(
             "elapsed_s": progress.elapsed_s, "loss": stats.loss, "policy_loss": stats.policy_loss,
             "value_loss": stats.value_loss, "entropy": stats.entropy, "train_success": 100.0 * stats.successes as f64 / stats.episodes as f64,
             "steps_per_s": steps_per_s, "grad_norm": grad_norm, "feature_cache_mb": cache.bytes() as f64 / 1e6,
+            "peak_rss_mb": peak_rss_mb(),
         });
         let is_last = progress.updates == total_updates;
         if progress.updates % args.val_every == 0 || is_last {
