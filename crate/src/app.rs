@@ -6,7 +6,7 @@
 use crate::agents::{episode_seed, run_episode, OracleAgent, RandomAgent};
 use crate::artifacts::{load_encoder, load_policy, Manifest};
 use crate::catalog::{ObjectClass, RoomType};
-use crate::episodes::{fixed_set, sample_episode, Episode, EpisodeSet};
+use crate::episodes::{fixed_set, Episode, EpisodeSet};
 use crate::image::Image;
 use crate::live::{Driver, LiveRun, StepView};
 use crate::metrics::{Outcome, Report};
@@ -297,21 +297,6 @@ impl App {
             optimal,
         };
         self.open(world, episode, agent, rng.next_u64())
-    }
-
-    /// A random episode of a scene (for "random start"), as the fixed sets draw them.
-    pub fn sample(&mut self, scene: &str, seed: u64) -> Result<EpisodeInfo, String> {
-        let id = SceneId::parse(scene)?;
-        let world = self.world(id);
-        let e = sample_episode(&world, &mut Rng::new(seed), &mut Vec::new());
-        Ok(EpisodeInfo {
-            index: 0,
-            scene: id.to_string(),
-            room: id.room.name(),
-            target: e.target.name(),
-            start: e.start,
-            optimal: e.optimal,
-        })
     }
 
     fn run(&self, run: u32) -> Result<&LiveRun, String> {

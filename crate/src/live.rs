@@ -10,11 +10,10 @@ use crate::env::{Env, EnvConfig};
 use crate::episodes::Episode;
 use crate::model::{Policy, Recurrent, CELLS};
 use crate::rng::Rng;
-use crate::rollout::{sample_action, to_vec, word_batch, FeatureCache};
+use crate::rollout::{sample_action, tensor3, to_vec, word_batch, FeatureCache};
 use crate::rules::{spl, Action, Pose};
 use crate::words::WordVectors;
 use crate::world::World;
-use burn::prelude::*;
 use burn::tensor::activation::softmax;
 use serde::Serialize;
 use std::sync::Arc;
@@ -206,11 +205,9 @@ impl LiveRun {
                     .world
                     .state(self.env.pose())
                     .ok_or("the agent left the grid")?;
-                let feats = Tensor::<3>::from_data(
-                    burn::tensor::TensorData::new(
-                        cache.gather(&[(&self.world, state)]),
-                        [1, CELLS, FEATURE_DIM],
-                    ),
+                let feats = tensor3(
+                    cache.gather(&[(&self.world, state)]),
+                    [1, CELLS, FEATURE_DIM],
                     &device,
                 );
                 let word = word_batch(words, &[self.episode.target], &device);
@@ -248,6 +245,7 @@ mod tests {
     use crate::episodes::fixed_set;
     use crate::rollout::run_policy_episodes;
     use crate::scene::Split;
+    use burn::prelude::*;
     use std::collections::HashMap;
 
     fn shipped(name: &str) -> (Manifest, Vec<u8>) {

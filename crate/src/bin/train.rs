@@ -179,18 +179,27 @@ fn peak_rss_mb() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
+/// The run folder: --run-dir, or runs/<model>-s<seed>.
+fn run_dir_of(args: &Args, kind: ModelKind) -> PathBuf {
+    args.run_dir
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("runs/{}-s{}", kind.name(), args.seed)))
+}
+
+/// Draws <run_dir>/curve.svg from <run_dir>/log.jsonl.
+fn write_curve(run_dir: &std::path::Path, kind: ModelKind, seed: u64) -> Result<(), String> {
+    let log_path = run_dir.join("log.jsonl");
+    let text = std::fs::read_to_string(&log_path)
+        .map_err(|e| format!("cannot read {}: {e}", log_path.display()))?;
+    let svg = learning_curve_svg(&text, &format!("{} (seed {seed})", kind.name()));
+    write_atomic(&run_dir.join("curve.svg"), svg.as_bytes())
+}
+
 fn run(args: Args) -> Result<(), String> {
     let kind = ModelKind::parse(&args.model)?;
     if args.replot {
-        let run_dir = args
-            .run_dir
-            .clone()
-            .unwrap_or_else(|| PathBuf::from(format!("runs/{}-s{}", kind.name(), args.seed)));
-        let log_path = run_dir.join("log.jsonl");
-        let text = std::fs::read_to_string(&log_path)
-            .map_err(|e| format!("cannot read {}: {e}", log_path.display()))?;
-        let svg = learning_curve_svg(&text, &format!("{} (seed {})", kind.name(), args.seed));
-        write_atomic(&run_dir.join("curve.svg"), svg.as_bytes())?;
+        let run_dir = run_dir_of(&args, kind);
+        write_curve(&run_dir, kind, args.seed)?;
         println!("wrote {}", run_dir.join("curve.svg").display());
         return Ok(());
     }
@@ -450,10 +459,7 @@ fn train_policy(
     ids: &[SceneId],
     device: &Device,
 ) -> Result<(), String> {
-    let run_dir = args
-        .run_dir
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("runs/{}-s{}", kind.name(), args.seed)));
+    let run_dir = run_dir_of(args, kind);
     std::fs::create_dir_all(&run_dir)
         .map_err(|e| format!("cannot create {}: {e}", run_dir.display()))?;
     let config = ModelConfig {
@@ -633,9 +639,7 @@ fn train_policy(
         writeln!(log, "{line}").map_err(|e| e.to_string())?;
     }
     b.finish();
-    let text = std::fs::read_to_string(&log_path).map_err(|e| e.to_string())?;
-    let svg = learning_curve_svg(&text, &format!("{} (seed {})", kind.name(), args.seed));
-    write_atomic(&run_dir.join("curve.svg"), svg.as_bytes())?;
+    write_curve(&run_dir, kind, args.seed)?;
     // Export the best-validation checkpoint for the page.
     let (m, bytes) = read_artifact(&run_dir, "best")?.ok_or("no validated checkpoint to export")?;
     write_artifact(&args.out, kind.name(), &m, &bytes)?;
