@@ -5,6 +5,8 @@
 # in Chromium. Installs what it needs that is missing (wasm tools, chromium, playwright-core).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Reports and fixtures go under target/ (which CARGO_TARGET_DIR may have moved elsewhere).
+mkdir -p target
 
 step() { printf '\n==> %s\n' "$*"; }
 
