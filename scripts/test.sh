@@ -73,7 +73,7 @@ expect_error "corrupt or truncated" cargo run --release --quiet --bin eval -- --
 step "wasm: build, pixels identical to native, render speed under Node"
 cargo build --release --lib --target wasm32-unknown-unknown --no-default-features
 expected=$(cargo run --release --quiet --bin bench -- --checksum 64)
-node tests/wasm_render.mjs target/wasm32-unknown-unknown/release/spatial_nav.wasm "$expected" 1
+node tests/wasm_render.mjs "${CARGO_TARGET_DIR:-target}"/wasm32-unknown-unknown/release/spatial_nav.wasm "$expected" 1
 
 step "page: wasm package (wasm-pack, +simd128)"
 scripts/build_web.sh
