@@ -33,7 +33,8 @@ pub struct Manifest {
     pub parameters: usize,
     pub training_episodes: u64,
     pub best_val_success: Option<f64>,
-    /// Encoder validation figures (cell accuracy %, depth MAE m) for the encoder artifact.
+    /// Encoder validation figures (target-visibility ROC AUC %, cell depth MAE m) for the encoder
+    /// artifact.
     pub encoder_val: Option<(f64, f64)>,
     /// SHA-256 of the burnpack bytes this manifest describes.
     pub sha256: String,

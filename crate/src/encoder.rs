@@ -11,7 +11,7 @@ use burn::tensor::activation::relu;
 use burn::tensor::TensorData;
 
 /// d_v: channels of the grid the policies read.
-pub const FEATURE_DIM: usize = 32;
+pub const FEATURE_DIM: usize = 64;
 
 #[derive(Module, Debug)]
 pub struct Encoder {
@@ -19,6 +19,8 @@ pub struct Encoder {
     pub c2: Conv2d,
     pub c3: Conv2d,
     pub c4: Conv2d,
+    /// 3×3 at the 7×7 level: each cell also sees its neighbours (how far, what is around).
+    pub c5: Conv2d,
     /// 1×1 projection to d_v: its ReLU output is the feature grid.
     pub feat: Conv2d,
     /// 1×1 supervision head: class logits and depth per cell (used only in pretraining).
@@ -39,8 +41,9 @@ impl Encoder {
             c1: conv(3, 16, 3, 2, device),
             c2: conv(16, 32, 3, 2, device),
             c3: conv(32, 64, 3, 2, device),
-            c4: conv(64, 64, 3, 2, device),
-            feat: conv(64, FEATURE_DIM, 1, 1, device),
+            c4: conv(64, 128, 3, 2, device),
+            c5: conv(128, 128, 3, 1, device),
+            feat: conv(128, FEATURE_DIM, 1, 1, device),
             head: conv(FEATURE_DIM, ObjectClass::count() + 1, 1, 1, device),
         }
     }
@@ -51,6 +54,7 @@ impl Encoder {
         let x = relu(self.c2.forward(x));
         let x = relu(self.c3.forward(x));
         let x = relu(self.c4.forward(x));
+        let x = relu(self.c5.forward(x));
         relu(self.feat.forward(x))
     }
 
@@ -91,7 +95,51 @@ impl Encoder {
     }
 }
 
-/// Pretraining loss: BCE on per-cell class coverage (soft targets) plus L1 on cell depth.
+/// Rescales the feature grid to unit RMS per channel over `frames` (CHW, `n` of them) without
+/// changing what the encoder computes otherwise: ReLU is positively homogeneous, so dividing
+/// the 1×1 feature conv's output channel c (weights and bias) by its RMS r_c scales feature c by
+/// 1/r_c, and multiplying the head's input channel c by r_c leaves its predictions as they were.
+/// Why: the pretrained features have RMS ~9, which through W_v and the 3136-wide LSTM input
+/// puts the LSTM's gate pre-activations at a standard deviation of ~9 under SAVN's
+/// initialisation — saturated gates that barely pass a gradient. Unit-scale inputs are what
+/// that initialisation assumes (the paper's ResNet18 features are batch-normalised).
+pub fn normalise_features(encoder: Encoder, frames: &[f32], n: usize, device: &Device) -> Encoder {
+    let per = 3 * OBS_SIZE * OBS_SIZE;
+    let mut sum_sq = vec![0.0f64; FEATURE_DIM];
+    let mut count = 0usize;
+    for start in (0..n).step_by(64) {
+        let k = (n - start).min(64);
+        let f = encoder.features_of(&frames[start * per..(start + k) * per], k, device);
+        for cell in f.chunks(FEATURE_DIM) {
+            for (acc, v) in sum_sq.iter_mut().zip(cell) {
+                *acc += (*v as f64) * (*v as f64);
+            }
+        }
+        count += k * GRID_CELLS * GRID_CELLS;
+    }
+    let rms: Vec<f32> = sum_sq
+        .iter()
+        .map(|s| {
+            let r = (s / count.max(1) as f64).sqrt() as f32;
+            if r > 1e-6 {
+                r
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let r = Tensor::<1>::from_data(TensorData::new(rms, [FEATURE_DIM]), device);
+    let inv = r.clone().recip();
+    let mut e = encoder;
+    let out_scale = inv.clone().reshape([FEATURE_DIM, 1, 1, 1]);
+    e.feat.weight = e.feat.weight.map(|w| w * out_scale);
+    e.feat.bias = e.feat.bias.map(|b| b.map(|b| b * inv));
+    let in_scale = r.reshape([1, FEATURE_DIM, 1, 1]);
+    e.head.weight = e.head.weight.map(|w| w * in_scale);
+    e
+}
+
+/// Pretraining loss: BCE on per-cell class presence plus L1 on cell depth.
 pub fn supervision_loss(
     logits: Tensor<3>,
     depth: Tensor<2>,
@@ -102,4 +150,56 @@ pub fn supervision_loss(
     let bce =
         relu(logits.clone()) - logits.clone() * cover + (logits.abs().neg().exp() + 1.0).log();
     bce.mean() * ObjectClass::count() as f32 + (depth - depth_target).abs().mean()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    #[test]
+    fn normalising_gives_unit_rms_features_and_keeps_predictions() {
+        let device = Device::flex();
+        let encoder = Encoder::new(&device);
+        let mut rng = Rng::new(9);
+        let n = 6;
+        let frames: Vec<f32> = (0..n * 3 * OBS_SIZE * OBS_SIZE)
+            .map(|_| rng.range(-1.0, 1.0))
+            .collect();
+        let x = || {
+            Tensor::<4>::from_data(
+                TensorData::new(frames.clone(), [n, 3, OBS_SIZE, OBS_SIZE]),
+                &device,
+            )
+        };
+        let (logits, depth) = encoder.predict(x());
+        let scaled = normalise_features(encoder, &frames, n, &device);
+        let (logits2, depth2) = scaled.predict(x());
+        let close = |a: Tensor<3>, b: Tensor<3>| {
+            let (a, b) = (
+                a.into_data().try_to_vec::<f32>().unwrap(),
+                b.into_data().try_to_vec::<f32>().unwrap(),
+            );
+            a.iter()
+                .zip(&b)
+                .all(|(x, y)| (x - y).abs() <= 1e-4 * (1.0 + x.abs()))
+        };
+        assert!(close(logits, logits2), "class predictions changed");
+        assert!(
+            close(depth.unsqueeze_dim(2), depth2.unsqueeze_dim(2)),
+            "depth changed"
+        );
+        let f = scaled.features_of(&frames, n, &device);
+        for c in 0..FEATURE_DIM {
+            let sq: f64 = f
+                .chunks(FEATURE_DIM)
+                .map(|cell| (cell[c] as f64).powi(2))
+                .sum();
+            let rms = (sq / (f.len() / FEATURE_DIM) as f64).sqrt();
+            assert!(
+                rms == 0.0 || (rms - 1.0).abs() < 1e-3,
+                "channel {c}: RMS {rms}"
+            );
+        }
+    }
 }

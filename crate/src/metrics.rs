@@ -110,9 +110,50 @@ impl Report {
     }
 }
 
+/// Area under the ROC curve of scored examples `(score, is_positive)`: the chance that a random
+/// positive scores above a random negative (ties count ½). `None` without both kinds.
+pub fn roc_auc(scored: &mut [(f32, bool)]) -> Option<f64> {
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (pos, neg) = scored.iter().fold((0.0f64, 0.0f64), |(p, n), &(_, y)| {
+        if y {
+            (p + 1.0, n)
+        } else {
+            (p, n + 1.0)
+        }
+    });
+    if pos == 0.0 || neg == 0.0 {
+        return None;
+    }
+    let mut rank_sum = 0.0;
+    let mut i = 0;
+    while i < scored.len() {
+        let mut j = i;
+        while j < scored.len() && scored[j].0 == scored[i].0 {
+            j += 1;
+        }
+        let mid_rank = (i + j + 1) as f64 / 2.0;
+        rank_sum += mid_rank * scored[i..j].iter().filter(|x| x.1).count() as f64;
+        i = j;
+    }
+    Some((rank_sum - pos * (pos + 1.0) / 2.0) / (pos * neg))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn roc_auc_by_hand() {
+        assert_eq!(roc_auc(&mut [(0.1, false), (0.9, true)]), Some(1.0));
+        assert_eq!(roc_auc(&mut [(0.9, false), (0.1, true)]), Some(0.0));
+        assert_eq!(roc_auc(&mut [(0.5, false), (0.5, true)]), Some(0.5));
+        // Positives 0.8, 0.4; negatives 0.6, 0.2: pairs won 1 + 1 + 0 + 1 of 4.
+        assert_eq!(
+            roc_auc(&mut [(0.8, true), (0.4, true), (0.6, false), (0.2, false)]),
+            Some(0.75)
+        );
+        assert_eq!(roc_auc(&mut [(0.3, true)]), None);
+    }
 
     fn o(room: RoomType, optimal: u32, taken: u32, success: bool) -> Outcome {
         Outcome {

@@ -33,8 +33,10 @@ pub fn rgb_to_chw(rgb: &[u8], size: usize) -> Vec<f32> {
     out
 }
 
-/// Per-cell supervision: the fraction of each cell's pixels covered by each class
-/// (`[49 × classes]`, row-major cells) and each cell's mean depth scaled by `DEPTH_SCALE`.
+/// Per-cell supervision: which classes cover each cell — 1 when at least one of its pixels
+/// shows the class, else 0 (`[49 × classes]`, row-major cells) — and each cell's mean depth
+/// scaled by `DEPTH_SCALE`. Presence, not the covered fraction: a target a few pixels wide must
+/// still be a positive, since a few pixels are what SAVN's visibility rule asks for.
 pub fn cell_labels(scene: &Scene, frame: &Frame) -> (Vec<f32>, Vec<f32>) {
     let classes = ObjectClass::count();
     let cells = GRID_CELLS * GRID_CELLS;
@@ -46,7 +48,7 @@ pub fn cell_labels(scene: &Scene, frame: &Frame) -> (Vec<f32>, Vec<f32>) {
             let cell = (y / CELL_PIXELS) * GRID_CELLS + x / CELL_PIXELS;
             let i = y * OBS_SIZE + x;
             if let Some(inst) = scene.instance(frame.instance[i]) {
-                cover[cell * classes + inst.class.id()] += 1.0 / per_cell;
+                cover[cell * classes + inst.class.id()] = 1.0;
             }
             depth[cell] += frame.depth[i] * DEPTH_SCALE / per_cell;
         }
@@ -60,7 +62,7 @@ mod tests {
     use crate::scene::Split;
 
     #[test]
-    fn labels_cover_every_pixel_once() {
+    fn labels_mark_each_class_a_cell_shows() {
         let w = &crate::testutil::worlds(Split::Test)[0];
         let (col, row) = w.start_cells()[10];
         let mut frame = Frame::default();
@@ -78,9 +80,22 @@ mod tests {
         assert!(x.iter().all(|v| (-1.0..=1.0).contains(v)));
         let (cover, depth) = cell_labels(&w.scene, &frame);
         let classes = ObjectClass::count();
+        // A class is present in a cell exactly when one of the cell's pixels shows it.
+        let mut shown = vec![false; GRID_CELLS * GRID_CELLS * classes];
+        for y in 0..OBS_SIZE {
+            for x in 0..OBS_SIZE {
+                if let Some(inst) = w.scene.instance(frame.instance[y * OBS_SIZE + x]) {
+                    let cell = (y / CELL_PIXELS) * GRID_CELLS + x / CELL_PIXELS;
+                    shown[cell * classes + inst.class.id()] = true;
+                }
+            }
+        }
+        for (i, &c) in cover.iter().enumerate() {
+            assert_eq!(c, if shown[i] { 1.0 } else { 0.0 }, "label {i}");
+        }
         for cell in 0..GRID_CELLS * GRID_CELLS {
             let s: f32 = cover[cell * classes..(cell + 1) * classes].iter().sum();
-            assert!((s - 1.0).abs() < 1e-4, "cell {cell} coverage sums to {s}");
+            assert!(s >= 1.0, "cell {cell} shows no class");
             assert!(depth[cell] > 0.0);
         }
     }
