@@ -60,8 +60,24 @@ test -s "$smoke/run/curve.svg" && test -s "$smoke/weights/ours.bpk" && test "$(w
 resumed=$(train --episodes 48 --resume 2>&1)
 echo "$resumed" | grep -q "resuming at update 2" || { echo "resume did not continue: $resumed" >&2; exit 1; }
 test "$(wc -l < "$smoke/run/log.jsonl")" -eq 4
+# A3C: two asynchronous workers of 2 episodes each; 24 episodes are 12 updates, validated every
+# 2 x 2 x 2 = 8 episodes.
+mkdir -p "$smoke/a3c-weights" && cp web/weights/encoder.json web/weights/encoder.bpk "$smoke/a3c-weights/"
+cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2 --val-episodes 8 \
+  --out "$smoke/a3c-weights" --run-dir "$smoke/a3c" --workers 2 --envs 2 --episodes 24
+test "$(wc -l < "$smoke/a3c/log.jsonl")" -eq 12
+test "$(grep -c val_success "$smoke/a3c/log.jsonl")" -eq 3
 cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/ours.json" --split test --sample 20 --json "$smoke/eval.json" >/dev/null
 node -e 'const r = require(process.argv[1]); if (r.episodes !== 20 || r.agent !== "ours") process.exit(1)' "$PWD/$smoke/eval.json"
+# The tables of scripts/reproduce.sh from a folder laid out as it writes one.
+tables=target/smoke-tables
+rm -rf "$tables" && mkdir -p "$tables/ours-s1/weights" "$tables/ours-s1/run"
+cp target/random_test.json "$tables/random.json" && cp target/oracle_test.json "$tables/oracle.json"
+cp "$smoke/eval.json" "$tables/ours-s1/test.json" && cp "$smoke/weights/ours.json" "$tables/ours-s1/weights/"
+cp "$smoke/run/progress.json" "$tables/ours-s1/run/"
+cargo run --release --quiet --bin eval -- --tables "$tables" > "$tables/tables.md"
+grep -q "| Ours (A2C) | 1 | 7540362 | " "$tables/tables.md" || { echo "tables lack the smoke run:"; cat "$tables/tables.md"; exit 1; } >&2
+grep -q "| Ours (MHA) | not run |" "$tables/tables.md"
 # Wrong model, corrupt and truncated weights are refused with a message naming the problem.
 expect_error() { local want=$1; shift; if out=$("$@" 2>&1); then echo "accepted: $*" >&2; exit 1; fi
   echo "$out" | grep -q "$want" || { echo "expected '$want' in: $out" >&2; exit 1; }; }

@@ -34,6 +34,17 @@ fn features_at(
     )
 }
 
+/// The training curriculum on the optimal length L: the largest L drawn after `episodes` of a
+/// run whose curriculum lasts `until` episodes — 2 at the start, rising linearly to the training
+/// cap of 30 at `until`, and no cap after (SAVN's uniform draw). `until = 0` is no curriculum.
+/// Why: SAVN's uniform draw gives a starting policy ~3% Success, and with a budget ~60× smaller
+/// than the paper's that signal was too rare for either model to learn from (docs/TRAINING.md).
+pub fn curriculum_max_optimal(episodes: u64, until: u64) -> Option<u32> {
+    const FIRST: u64 = 2;
+    const LAST: u64 = 30;
+    (episodes < until).then(|| (FIRST + (LAST - FIRST) * episodes / until) as u32)
+}
+
 /// Statistics of one A2C update.
 #[derive(Clone, Debug, Default)]
 pub struct UpdateStats {
@@ -236,8 +247,27 @@ pub fn savn_adam() -> burn::optim::ModuleOptimizer {
 /// SAVN's gradient-norm bound.
 pub const MAX_GRAD_NORM: f32 = 100.0;
 
-/// One optimiser step on `loss`: backward, global gradient-norm clipping, Adam. Returns the
-/// updated policy and the gradient norm before clipping.
+/// The clipped gradients of `loss` for `policy`'s parameters: backward, the recurrent weights'
+/// gradients from the tape, global gradient-norm clipping. Returns them and the norm before
+/// clipping.
+pub fn gradients(
+    policy: &Policy,
+    loss: Tensor<1>,
+    tape: InputTape,
+) -> (burn::optim::GradientsParams, f32) {
+    let mut raw = loss.backward();
+    let recurrent = tape.weight_gradients(&mut raw);
+    let mut grads = burn::optim::GradientsParams::from_grads(raw, policy);
+    if let Some((d_ih, d_hh)) = recurrent {
+        grads.register(policy.lstm.w_ih.id, d_ih);
+        grads.register(policy.lstm.w_hh.id, d_hh);
+    }
+    let norm = clip_grad_norm(policy, &mut grads, MAX_GRAD_NORM);
+    (grads, norm)
+}
+
+/// One optimiser step on `loss`: [`gradients`], then Adam. Returns the updated policy and the
+/// gradient norm before clipping.
 pub fn apply_update(
     policy: Policy,
     optim: &mut burn::optim::ModuleOptimizer,
@@ -245,15 +275,114 @@ pub fn apply_update(
     tape: InputTape,
     lr: f64,
 ) -> (Policy, f32) {
-    let mut raw = loss.backward();
-    let recurrent = tape.weight_gradients(&mut raw);
-    let mut grads = burn::optim::GradientsParams::from_grads(raw, &policy);
-    if let Some((d_ih, d_hh)) = recurrent {
-        grads.register(policy.lstm.w_ih.id, d_ih);
-        grads.register(policy.lstm.w_hh.id, d_hh);
-    }
-    let norm = clip_grad_norm(&policy, &mut grads, MAX_GRAD_NORM);
+    let (grads, norm) = gradients(&policy, loss, tape);
     (optim.step(lr, policy, grads), norm)
+}
+
+/// A worker's copy of the shared policy for A3C: the same parameter ids and values in fresh
+/// autodiff leaves, so the worker's graph is its own (burn merges graphs that share a leaf) and
+/// its gradients, keyed by parameter id, apply to the shared policy.
+pub fn worker_copy(policy: &Policy) -> Policy {
+    struct FreshLeaves;
+    impl burn::module::ModuleMapper for FreshLeaves {
+        fn map_float<const D: usize>(
+            &mut self,
+            param: burn::module::Param<Tensor<D>>,
+        ) -> burn::module::Param<Tensor<D>> {
+            param.map(|t| {
+                let device = t.device();
+                Tensor::from_data(t.into_data(), &device).require_grad()
+            })
+        }
+    }
+    policy.clone().map(&mut FreshLeaves)
+}
+
+/// What A3C's workers share: the parameters and the optimiser (SAVN's shared Adam), and the
+/// episodes done so far (for the curriculum).
+pub struct A3cShared {
+    pub policy: Option<Policy>,
+    pub optim: burn::optim::ModuleOptimizer,
+    pub episodes: u64,
+}
+
+/// One A3C update as its worker reports it.
+pub struct A3cUpdate {
+    pub stats: UpdateStats,
+    pub grad_norm: f32,
+    pub max_optimal: Option<u32>,
+}
+
+/// What one A3C worker needs of its own.
+pub struct A3cWorker {
+    pub cache: FeatureCache,
+    pub sampler: TrainingSampler,
+    pub rng: Rng,
+    pub envs: usize,
+}
+
+/// An A3C worker (the paper's second row; SPEC §5: "the same update applied asynchronously by
+/// parallel workers"): until `stop`, copy the shared parameters, run `envs` training episodes
+/// through the copy, compute the clipped gradient, and apply it to the shared policy with the
+/// shared Adam — while the other workers run theirs on parameters that may be a few updates
+/// old. Every update is sent on `done`; a non-finite loss is sent without being applied.
+#[allow(clippy::too_many_arguments)]
+pub fn a3c_worker(
+    mut me: A3cWorker,
+    shared: &std::sync::Mutex<A3cShared>,
+    stop: &std::sync::atomic::AtomicBool,
+    done: std::sync::mpsc::Sender<A3cUpdate>,
+    words: &WordVectors,
+    lr: f64,
+    curriculum_until: u64,
+    device: &Device,
+) {
+    use std::sync::atomic::Ordering;
+    while !stop.load(Ordering::Relaxed) {
+        let (local, max_optimal) = {
+            let g = shared
+                .lock()
+                .expect("a worker panicked holding the shared policy");
+            let p = g.policy.as_ref().expect("the shared policy is in place");
+            (
+                worker_copy(p),
+                curriculum_max_optimal(g.episodes, curriculum_until),
+            )
+        };
+        me.sampler.set_max_optimal(max_optimal);
+        let (loss, tape, stats) = a2c_loss(
+            &local,
+            &mut me.cache,
+            &mut me.sampler,
+            words,
+            &mut me.rng,
+            me.envs,
+            device,
+        );
+        let mut grad_norm = f32::NAN;
+        if stats.loss.is_finite() {
+            let (grads, norm) = gradients(&local, loss, tape);
+            grad_norm = norm;
+            let mut g = shared
+                .lock()
+                .expect("a worker panicked holding the shared policy");
+            let p = g.policy.take().expect("the shared policy is in place");
+            g.policy = Some(g.optim.step(lr, p, grads));
+            g.episodes += stats.episodes as u64;
+        }
+        let finite = stats.loss.is_finite();
+        if done
+            .send(A3cUpdate {
+                stats,
+                grad_norm,
+                max_optimal,
+            })
+            .is_err()
+            || !finite
+        {
+            return;
+        }
+    }
 }
 
 /// The compute device of a backend name (`flex` or `ndarray`).
@@ -336,6 +465,107 @@ mod tests {
         load_encoder(&m, &std::fs::read(dir.join("encoder.bpk")).unwrap(), device).unwrap()
     }
 
+    /// Every float parameter's id and values, in visiting order.
+    fn parameters(policy: &Policy) -> Vec<(burn::module::ParamId, Vec<f32>)> {
+        struct Collect(Vec<(burn::module::ParamId, Vec<f32>)>);
+        impl burn::module::ModuleVisitor for Collect {
+            fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<Tensor<D>>) {
+                self.0.push((p.id, to_vec(p.val().flatten::<1>(0, D - 1))));
+            }
+        }
+        let mut c = Collect(Vec::new());
+        policy.visit(&mut c);
+        c.0
+    }
+
+    #[test]
+    fn a3c_workers_apply_their_gradients_to_the_shared_policy() {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let device = Device::flex();
+        let ad = device.clone().autodiff();
+        let world = Arc::new(World::generate(SceneId {
+            room: crate::catalog::RoomType::Kitchen,
+            index: 2,
+        }));
+        let tasks: Vec<(Arc<World>, Episode)> = scene_episodes(&world, 5, 20)
+            .into_iter()
+            .map(|e| (world.clone(), e))
+            .collect();
+        let words = WordVectors::builtin();
+        let config = ModelConfig {
+            kind: ModelKind::Ours,
+            feature_dim: FEATURE_DIM,
+            word_dim: words.dim(),
+        };
+        let policy = Policy::new(config, 2, &ad);
+        let before = parameters(&policy);
+        // A worker's copy: the same ids and values, so its gradients address the shared policy.
+        assert_eq!(parameters(&worker_copy(&policy)), before);
+        let shared = std::sync::Mutex::new(A3cShared {
+            policy: Some(policy),
+            optim: savn_adam(),
+            episodes: 0,
+        });
+        let stop = AtomicBool::new(false);
+        let (sender, updates) = std::sync::mpsc::channel();
+        let encoder = shipped_encoder(&device);
+        let received = std::thread::scope(|scope| {
+            for w in 0..2u64 {
+                let worker = A3cWorker {
+                    cache: FeatureCache::new(encoder.clone(), device.clone()),
+                    sampler: TrainingSampler::cycling(tasks.clone()),
+                    rng: Rng::new(w),
+                    envs: 2,
+                };
+                let (sender, shared, stop, ad, words) =
+                    (sender.clone(), &shared, &stop, &ad, &words);
+                scope.spawn(move || a3c_worker(worker, shared, stop, sender, words, 1e-3, 0, ad));
+            }
+            drop(sender);
+            let got: Vec<A3cUpdate> = (0..6).map(|_| updates.recv().expect("an update")).collect();
+            stop.store(true, Ordering::Relaxed);
+            got
+        });
+        assert!(received
+            .iter()
+            .all(|u| u.stats.episodes == 2 && u.grad_norm > 0.0));
+        let g = shared.into_inner().unwrap();
+        assert!(g.episodes >= 12, "{} episodes applied", g.episodes);
+        let after = parameters(g.policy.as_ref().unwrap());
+        assert_eq!(after.len(), before.len());
+        for ((id_a, a), (id_b, b)) in after.iter().zip(&before) {
+            assert_eq!(id_a, id_b);
+            assert_ne!(a, b, "a parameter the workers' gradients never reached");
+        }
+    }
+
+    #[test]
+    fn curriculum_rises_from_two_to_the_cap_then_ends() {
+        assert_eq!(curriculum_max_optimal(0, 1000), Some(2));
+        assert_eq!(curriculum_max_optimal(500, 1000), Some(16));
+        assert_eq!(curriculum_max_optimal(999, 1000), Some(29));
+        assert_eq!(curriculum_max_optimal(1000, 1000), None);
+        assert_eq!(curriculum_max_optimal(0, 0), None);
+        let caps: Vec<u32> = (0..1000)
+            .map(|e| curriculum_max_optimal(e, 1000).unwrap())
+            .collect();
+        assert!(caps.windows(2).all(|w| w[0] <= w[1]));
+    }
+
+    #[test]
+    fn capped_sampler_draws_only_short_episodes() {
+        let worlds = crate::testutil::worlds(crate::scene::Split::Test);
+        let mut sampler = TrainingSampler::new(worlds.iter().take(4).cloned().collect(), 5);
+        sampler.set_max_optimal(Some(3));
+        for _ in 0..200 {
+            let (w, e) = sampler.sample();
+            assert!(e.optimal <= 3);
+            assert_eq!(w.optimal_length(e.start, e.target), Some(e.optimal));
+        }
+        sampler.set_max_optimal(None);
+        assert!((0..200).any(|_| sampler.sample().1.optimal > 3));
+    }
+
     #[test]
     fn sampling_follows_the_probabilities() {
         let mut rng = Rng::new(4);
@@ -382,7 +612,7 @@ mod tests {
         let mut sampler =
             TrainingSampler::cycling(tasks.iter().map(|e| (world.clone(), e.clone())).collect());
         let mut rng = Rng::new(3);
-        for _ in 0..100 {
+        for _ in 0..200 {
             let (loss, tape, _) =
                 a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
             policy = apply_update(policy, &mut optim, loss, tape, 5e-4).0;

@@ -288,6 +288,8 @@ pub struct TrainingSampler {
     /// When set, cycles through these episodes instead of sampling (tests, curricula).
     fixed: Vec<(std::sync::Arc<World>, Episode)>,
     next_fixed: usize,
+    /// Only episodes with L at most this are drawn (a curriculum); `None`: SAVN's uniform draw.
+    max_optimal: Option<u32>,
 }
 
 impl TrainingSampler {
@@ -303,6 +305,7 @@ impl TrainingSampler {
             caches: vec![Vec::new(); n],
             fixed: Vec::new(),
             next_fixed: 0,
+            max_optimal: None,
         }
     }
 
@@ -319,16 +322,35 @@ impl TrainingSampler {
             caches: vec![Vec::new()],
             fixed: episodes,
             next_fixed: 0,
+            max_optimal: None,
         }
     }
 
-    /// A room type uniformly, then a scene of it uniformly, then an episode in it.
+    /// Restricts later draws to episodes with L ≤ `cap` (`None` lifts the restriction).
+    pub fn set_max_optimal(&mut self, cap: Option<u32>) {
+        self.max_optimal = cap;
+    }
+
+    /// A room type uniformly, then a scene of it uniformly, then an episode in it; under a cap on
+    /// L, draws are repeated until one is short enough (the uniform draw conditioned on L ≤ cap).
     pub fn sample(&mut self) -> (std::sync::Arc<World>, Episode) {
         if !self.fixed.is_empty() {
             let k = self.next_fixed % self.fixed.len();
             self.next_fixed += 1;
             return self.fixed[k].clone();
         }
+        // Every scene has states that see each target (World::generate ensures it), so short
+        // episodes exist; the bound only guards against a cap below any reachable L.
+        for _ in 0..100_000 {
+            let drawn = self.sample_uniform();
+            if self.max_optimal.is_none_or(|cap| drawn.1.optimal <= cap) {
+                return drawn;
+            }
+        }
+        self.sample_uniform()
+    }
+
+    fn sample_uniform(&mut self) -> (std::sync::Arc<World>, Episode) {
         let rooms: Vec<RoomType> = {
             let mut r: Vec<RoomType> = self.worlds.iter().map(|w| w.scene.id.room).collect();
             r.sort();

@@ -107,8 +107,9 @@ fn learning_figures(
         .iter()
         .map(|&id| Arc::new(World::generate(id)))
         .collect();
-    let mut sampler = TrainingSampler::new(train_worlds, 5);
-    let mut cache = FeatureCache::new(Encoder::new(&device), device.clone());
+    let mut sampler = TrainingSampler::new(train_worlds.clone(), 5);
+    let fresh_encoder = Encoder::new(&device);
+    let mut cache = FeatureCache::new(fresh_encoder.clone(), device.clone());
     for _ in 0..5 {
         let (loss, tape, _) =
             a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
@@ -123,6 +124,42 @@ fn learning_figures(
         steps += stats.steps;
     }
     let train_steps_per_s = steps as f64 / t.elapsed().as_secs_f64();
+    // The same end to end with A3C: 2 asynchronous workers of 6 episodes each (one per core).
+    let a3c_steps_per_s = {
+        use spatial_nav::a2c::{a3c_worker, A3cShared, A3cWorker};
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let shared = std::sync::Mutex::new(A3cShared {
+            policy: Some(policy.clone()),
+            optim: savn_adam(),
+            episodes: 0,
+        });
+        let stop = AtomicBool::new(false);
+        let (sender, updates) = std::sync::mpsc::channel();
+        std::thread::scope(|scope| {
+            for w in 0..2u64 {
+                let worker = A3cWorker {
+                    cache: FeatureCache::new(fresh_encoder.clone(), device.clone()),
+                    sampler: TrainingSampler::new(train_worlds.clone(), 7 + w),
+                    rng: Rng::new(11 + w),
+                    envs: 6,
+                };
+                let (sender, shared, stop, ad, words) =
+                    (sender.clone(), &shared, &stop, &ad, &words);
+                scope.spawn(move || a3c_worker(worker, shared, stop, sender, words, 1e-4, 0, ad));
+            }
+            drop(sender);
+            // Warm-up (each worker fills its own feature cache), then 30 timed updates.
+            for _ in 0..10 {
+                updates.recv().expect("an A3C update");
+            }
+            let t = Instant::now();
+            let steps: usize = (0..30)
+                .map(|_| updates.recv().expect("an A3C update").stats.steps)
+                .sum();
+            stop.store(true, Ordering::Relaxed);
+            steps as f64 / t.elapsed().as_secs_f64()
+        })
+    };
     // Inference step: render 112x112, encode, one policy step, batch 1.
     let frozen = policy.valid();
     let encoder = Encoder::new(&device);
@@ -167,6 +204,7 @@ fn learning_figures(
     vec![
         (p("a2c_update_ms"), update_ms),
         (p("train_env_steps_per_s"), train_steps_per_s),
+        (p("train_env_steps_per_s_a3c_2x6"), a3c_steps_per_s),
         (p("policy_step_ms"), median(times)),
     ]
 }

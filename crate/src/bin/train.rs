@@ -9,14 +9,17 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use spatial_nav::a2c::{a2c_loss, apply_update, backend_device, savn_adam};
+use spatial_nav::a2c::{
+    a2c_loss, a3c_worker, apply_update, backend_device, curriculum_max_optimal, savn_adam,
+    A3cShared, A3cUpdate, A3cWorker,
+};
 use spatial_nav::artifacts::{
     load_encoder, load_policy, module_bytes, write_atomic, ArtifactKind, Manifest,
 };
 use spatial_nav::catalog::ObjectClass;
-use spatial_nav::encoder::{supervision_loss, Encoder, FEATURE_DIM};
+use spatial_nav::encoder::{normalise_features, supervision_loss, Encoder, FEATURE_DIM};
 use spatial_nav::episodes::{fixed_set, Episode, TrainingSampler};
-use spatial_nav::metrics::{Outcome, Report};
+use spatial_nav::metrics::{roc_auc, Outcome, Report};
 use spatial_nav::model::{ModelConfig, ModelKind, Policy};
 use spatial_nav::observe::{cell_labels, observation_chw, GRID_CELLS, OBS_SIZE};
 use spatial_nav::plot::learning_curve_svg;
@@ -26,11 +29,13 @@ use spatial_nav::rollout::{run_policy_episodes, FeatureCache};
 use spatial_nav::rules::Pose;
 use spatial_nav::scene::{SceneId, Split};
 use spatial_nav::words::WordVectors;
-use spatial_nav::world::World;
+use spatial_nav::world::{StateId, World};
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::sync::Mutex;
 use std::time::Instant;
 
 #[derive(Parser, Debug, Clone)]
@@ -48,7 +53,7 @@ struct Args {
     #[arg(long, default_value_t = 80_000)]
     episodes: u64,
     /// Stop after this many minutes of policy training even if the budget is not spent (0 = no limit).
-    #[arg(long, default_value_t = 85.0)]
+    #[arg(long, default_value_t = 70.0)]
     max_minutes: f64,
     /// What to run: all (encoder if missing, then policy), encoder, or policy.
     #[arg(long, default_value = "all")]
@@ -68,6 +73,11 @@ struct Args {
     /// Synchronous environments per update.
     #[arg(long, default_value_t = 12)]
     envs: usize,
+    /// A3C workers: 1 trains with synchronous A2C; N > 1 runs N asynchronous workers, each with
+    /// --envs episodes per update, applying their gradients to shared parameters (the paper's
+    /// A3C row; SAVN's workers run one episode each, here each batches --envs of them).
+    #[arg(long, default_value_t = 1)]
+    workers: usize,
     /// Adam learning rate. SAVN uses 1e-4 over millions of episodes; our default budget is
     /// ~100x smaller, and at 1e-4 the policy's entropy had barely moved after 6k episodes.
     #[arg(long, default_value_t = 5e-4)]
@@ -90,6 +100,10 @@ struct Args {
     /// Only redraw <run-dir>/curve.svg from its log.jsonl (title from --model and --seed), then exit.
     #[arg(long)]
     replot: bool,
+    /// Curriculum on the optimal length L over the first FRACTION of the episode budget: L ≤ 2
+    /// at first, rising linearly to 30, then SAVN's uniform draw (0 = no curriculum).
+    #[arg(long, default_value_t = 0.5, value_name = "FRACTION")]
+    curriculum: f64,
     /// Encoder pretraining epochs.
     #[arg(long, default_value_t = 4)]
     encoder_epochs: usize,
@@ -210,6 +224,15 @@ fn run(args: Args) -> Result<(), String> {
             args.stage
         ));
     }
+    if args.workers == 0 || args.envs == 0 {
+        return Err("--workers and --envs must be at least 1".into());
+    }
+    if !(0.0..=1.0).contains(&args.curriculum) {
+        return Err(format!(
+            "--curriculum is a fraction of the episode budget in 0..=1, not {}",
+            args.curriculum
+        ));
+    }
     let words = match &args.glove {
         Some(p) => WordVectors::from_glove_text(
             &std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?,
@@ -237,7 +260,7 @@ fn run(args: Args) -> Result<(), String> {
             m.training_episodes = args.encoder_frames as u64;
             write_artifact(&args.out, "encoder", &m, &bytes)?;
             println!(
-                "encoder: validation cell accuracy {acc:.2}%, depth MAE {mae:.3} m; saved to {}",
+                "encoder: validation target-visibility AUC {acc:.2}%, depth MAE {mae:.3} m; saved to {}",
                 args.out.join("encoder.bpk").display()
             );
             enc
@@ -245,7 +268,7 @@ fn run(args: Args) -> Result<(), String> {
         (_, Some((m, bytes))) => {
             let enc = load_encoder(&m, &bytes, &device)?;
             if let Some((acc, mae)) = m.encoder_val {
-                eprintln!("encoder loaded from {} (validation cell accuracy {acc:.2}%, depth MAE {mae:.3} m)", args.out.display());
+                eprintln!("encoder loaded from {} (validation target-visibility AUC {acc:.2}%, depth MAE {mae:.3} m)", args.out.display());
             }
             enc
         }
@@ -268,47 +291,78 @@ fn run(args: Args) -> Result<(), String> {
     )
 }
 
-/// Samples frames and their cell labels over the given scenes.
+/// Encoder frames and their labels: RGB, per-cell class presence and depth, and for each frame
+/// its scene and state (to score target visibility on validation frames).
+struct EncoderData {
+    rgb: Vec<u8>,
+    cover: Vec<f32>,
+    depth: Vec<f32>,
+    states: Vec<(SceneId, StateId)>,
+}
+
+/// Samples frames and their cell labels over the given scenes: half at uniform poses of the
+/// start region, half at states from which one of the room's targets is visible, so that the
+/// small targets the agent must recognise are common enough in the supervision.
 fn encoder_dataset(
     worlds: &HashMap<SceneId, Arc<World>>,
     ids: &[SceneId],
     n: usize,
     seed: u64,
-) -> (Vec<u8>, Vec<f32>, Vec<f32>) {
+) -> EncoderData {
     let per = n.div_ceil(ids.len());
-    let chunks: Vec<(Vec<u8>, Vec<f32>, Vec<f32>)> = ids
+    let chunks: Vec<EncoderData> = ids
         .par_iter()
         .enumerate()
         .map(|(k, id)| {
             let w = &worlds[id];
             let mut rng = Rng::derived(seed, &[k as u64]);
             let cells = w.start_cells();
+            let seeing: Vec<StateId> = (0..w.state_count() as StateId)
+                .filter(|&s| !w.visible(s).is_empty())
+                .collect();
             let mut frame = Frame::default();
-            let (mut rgb, mut cover, mut depth) = (Vec::new(), Vec::new(), Vec::new());
-            for _ in 0..per {
-                let (col, row) = cells[rng.below(cells.len())];
-                let pose = Pose {
-                    col,
-                    row,
-                    heading: rng.below(8) as u8,
-                    horizon: rng.below(2) as u8,
+            let mut out = EncoderData {
+                rgb: Vec::new(),
+                cover: Vec::new(),
+                depth: Vec::new(),
+                states: Vec::new(),
+            };
+            for i in 0..per {
+                let state = if i % 2 == 1 && !seeing.is_empty() {
+                    seeing[rng.below(seeing.len())]
+                } else {
+                    let (col, row) = cells[rng.below(cells.len())];
+                    let pose = Pose {
+                        col,
+                        row,
+                        heading: rng.below(8) as u8,
+                        horizon: rng.below(2) as u8,
+                    };
+                    w.state(pose).expect("start cells are navigable")
                 };
-                observation_chw(&w.scene, pose, &mut frame);
-                rgb.extend_from_slice(&frame.rgb);
+                observation_chw(&w.scene, w.pose(state), &mut frame);
+                out.rgb.extend_from_slice(&frame.rgb);
                 let (c, d) = cell_labels(&w.scene, &frame);
-                cover.extend(c);
-                depth.extend(d);
+                out.cover.extend(c);
+                out.depth.extend(d);
+                out.states.push((*id, state));
             }
-            (rgb, cover, depth)
+            out
         })
         .collect();
-    let mut out = (Vec::new(), Vec::new(), Vec::new());
-    for (a, b, c) in chunks {
-        out.0.extend(a);
-        out.1.extend(b);
-        out.2.extend(c);
+    let mut all = EncoderData {
+        rgb: Vec::new(),
+        cover: Vec::new(),
+        depth: Vec::new(),
+        states: Vec::new(),
+    };
+    for c in chunks {
+        all.rgb.extend(c.rgb);
+        all.cover.extend(c.cover);
+        all.depth.extend(c.depth);
+        all.states.extend(c.states);
     }
-    out
+    all
 }
 
 fn batch_tensors(
@@ -340,42 +394,47 @@ fn batch_tensors(
     )
 }
 
-/// Cell top-1 accuracy (the dominant class of each cell) in % and depth MAE in metres.
+/// Validation figures of the encoder's supervision head: how well the most confident cell of a
+/// target class tells whether that target is visible by SAVN's rule (ROC AUC in %, averaged over
+/// the 18 targets of the validation frames' rooms), and the cell depth MAE in metres.
 fn encoder_accuracy(
     enc: &Encoder,
-    rgb: &[u8],
-    cover: &[f32],
-    depth: &[f32],
-    n: usize,
+    data: &EncoderData,
+    worlds: &HashMap<SceneId, Arc<World>>,
     device: &Device,
 ) -> (f64, f64) {
     let classes = ObjectClass::count();
     let cells = GRID_CELLS * GRID_CELLS;
-    let (mut right, mut total, mut abs) = (0usize, 0usize, 0.0f64);
-    let idx: Vec<usize> = (0..n).collect();
+    let mut scored: HashMap<ObjectClass, Vec<(f32, bool)>> = HashMap::new();
+    let (mut abs, mut total) = (0.0f64, 0usize);
+    let idx: Vec<usize> = (0..data.states.len()).collect();
     for chunk in idx.chunks(64) {
-        let (x, _, _) = batch_tensors(rgb, cover, depth, chunk, device);
+        let (x, _, _) = batch_tensors(&data.rgb, &data.cover, &data.depth, chunk, device);
         let (logits, d) = enc.predict(x);
-        let logits = logits.into_data().try_to_vec::<f32>().unwrap();
+        let best = logits.max_dim(1).into_data().try_to_vec::<f32>().unwrap();
         let d = d.into_data().try_to_vec::<f32>().unwrap();
         for (k, &i) in chunk.iter().enumerate() {
+            let (id, state) = data.states[i];
+            for &class in id.room.targets() {
+                let seen = worlds[&id].sees(state, class);
+                scored
+                    .entry(class)
+                    .or_default()
+                    .push((best[k * classes + class.id()], seen));
+            }
             for cell in 0..cells {
-                let l = &logits[(k * cells + cell) * classes..(k * cells + cell + 1) * classes];
-                let t = &cover[(i * cells + cell) * classes..(i * cells + cell + 1) * classes];
-                let am = |v: &[f32]| {
-                    (0..v.len())
-                        .max_by(|&a, &b| v[a].partial_cmp(&v[b]).unwrap())
-                        .unwrap()
-                };
-                right += (am(l) == am(t)) as usize;
-                total += 1;
-                abs += ((d[k * cells + cell] - depth[i * cells + cell])
+                abs += ((d[k * cells + cell] - data.depth[i * cells + cell])
                     / spatial_nav::observe::DEPTH_SCALE)
                     .abs() as f64;
+                total += 1;
             }
         }
     }
-    (100.0 * right as f64 / total as f64, abs / total as f64)
+    let aucs: Vec<f64> = scored.values_mut().filter_map(|v| roc_auc(v)).collect();
+    (
+        100.0 * aucs.iter().sum::<f64>() / aucs.len().max(1) as f64,
+        abs / total as f64,
+    )
 }
 
 fn pretrain_encoder(
@@ -389,11 +448,11 @@ fn pretrain_encoder(
         "encoder: rendering {} training frames...",
         args.encoder_frames
     );
-    let (rgb, cover, depth) = encoder_dataset(worlds, ids, args.encoder_frames, 11);
-    let n = rgb.len() / (OBS_SIZE * OBS_SIZE * 3);
+    let train = encoder_dataset(worlds, ids, args.encoder_frames, 11);
+    let n = train.states.len();
     let val_ids = SceneId::all_in(Split::Val);
-    let (vrgb, vcover, vdepth) = encoder_dataset(worlds, &val_ids, 1000, 12);
-    let vn = vrgb.len() / (OBS_SIZE * OBS_SIZE * 3);
+    let val = encoder_dataset(worlds, &val_ids, 2000, 12);
+    let vn = val.states.len();
     eprintln!(
         "encoder: {n} train / {vn} validation frames in {:.1}s",
         t.elapsed().as_secs_f64()
@@ -418,7 +477,7 @@ fn pretrain_encoder(
             1e-3
         };
         for chunk in order.chunks(batch) {
-            let (x, c, d) = batch_tensors(&rgb, &cover, &depth, chunk, &ad);
+            let (x, c, d) = batch_tensors(&train.rgb, &train.cover, &train.depth, chunk, &ad);
             let (logits, pd) = enc.predict(x);
             let loss = supervision_loss(logits, pd, c, d);
             let lv = loss.clone().into_data().try_to_vec::<f32>().unwrap()[0];
@@ -436,7 +495,14 @@ fn pretrain_encoder(
     }
     b.finish_and_clear();
     let frozen = enc.valid();
-    let (acc, mae) = encoder_accuracy(&frozen, &vrgb, &vcover, &vdepth, vn, device);
+    let (acc, mae) = encoder_accuracy(&frozen, &val, worlds, device);
+    // Unit-RMS features for the policies (predictions unchanged), from 2,000 training frames.
+    let k = n.min(2000);
+    let px = OBS_SIZE * OBS_SIZE * 3;
+    let chw: Vec<f32> = (0..k)
+        .flat_map(|i| spatial_nav::observe::rgb_to_chw(&train.rgb[i * px..(i + 1) * px], OBS_SIZE))
+        .collect();
+    let frozen = normalise_features(frozen, &chw, k, device);
     eprintln!("encoder: trained in {:.1}s", t.elapsed().as_secs_f64());
     Ok((frozen, acc, mae))
 }
@@ -496,9 +562,10 @@ fn train_policy(
     eprintln!("model {}: {} parameters", kind.name(), params);
     let train_worlds: Vec<Arc<World>> = ids.iter().map(|id| worlds[id].clone()).collect();
     // The episode stream continues where a resumed run stopped.
-    let mut sampler = TrainingSampler::new(train_worlds, args.seed ^ (progress.updates << 20));
+    let mut sampler =
+        TrainingSampler::new(train_worlds.clone(), args.seed ^ (progress.updates << 20));
     let mut rng = Rng::derived(args.seed, &[0xa2c, progress.updates]);
-    let mut cache = FeatureCache::new(encoder, device.clone());
+    let mut cache = FeatureCache::new(encoder.clone(), device.clone());
     let val_eps = validation_subset(args.val_episodes);
     let log_path = run_dir.join("log.jsonl");
     let mut log = std::fs::OpenOptions::new()
@@ -507,6 +574,7 @@ fn train_policy(
         .open(&log_path)
         .map_err(|e| format!("cannot open {}: {e}", log_path.display()))?;
     let total_updates = args.episodes.div_ceil(args.envs as u64);
+    let curriculum_until = (args.curriculum * args.episodes as f64) as u64;
     let b = bar(
         total_updates,
         "{msg} [{bar:30}] {pos}/{len} updates {elapsed_precise} eta {eta}",
@@ -518,52 +586,115 @@ fn train_policy(
     let mut window_steps = 0usize;
     let mut window_t = Instant::now();
     let mut steps_per_s = 0.0;
-    while progress.updates < total_updates {
-        if args.max_minutes > 0.0 && started.elapsed().as_secs_f64() > args.max_minutes * 60.0 {
-            eprintln!(
-                "time limit of {} minutes reached at update {}",
-                args.max_minutes, progress.updates
-            );
-            break;
+    // Validation every `val_every` updates of 12 episodes, counted in episodes so that A3C's
+    // smaller per-worker updates validate as often.
+    let val_interval = args.val_every * (args.envs * args.workers) as u64;
+    let mut next_val = (progress.episodes / val_interval + 1) * val_interval;
+    // A2C updates this from the main thread; A3C's workers share it.
+    let shared = Mutex::new(A3cShared {
+        policy: Some(policy),
+        optim,
+        episodes: progress.episodes,
+    });
+    let stop = AtomicBool::new(false);
+    let (sender, updates) = std::sync::mpsc::channel::<A3cUpdate>();
+    std::thread::scope(|scope| -> Result<(), String> {
+        if args.workers > 1 {
+            for w in 0..args.workers as u64 {
+                let worker = A3cWorker {
+                    cache: FeatureCache::new(encoder.clone(), device.clone()),
+                    sampler: TrainingSampler::new(
+                        train_worlds.clone(),
+                        args.seed ^ (progress.updates << 20) ^ ((w + 1) << 48),
+                    ),
+                    rng: Rng::derived(args.seed, &[0xa3c, progress.updates, w]),
+                    envs: args.envs,
+                };
+                let (sender, shared, stop, ad) = (sender.clone(), &shared, &stop, &ad);
+                scope.spawn(move || {
+                    a3c_worker(
+                        worker,
+                        shared,
+                        stop,
+                        sender,
+                        words,
+                        args.lr,
+                        curriculum_until,
+                        ad,
+                    )
+                });
+            }
         }
-        let (loss, tape, stats) = a2c_loss(
-            &policy,
-            &mut cache,
-            &mut sampler,
-            words,
-            &mut rng,
-            args.envs,
-            &ad,
-        );
-        if !stats.loss.is_finite() {
-            b.abandon();
-            return Err(format!(
-                "loss became {} at update {}; the last good checkpoint is {}",
-                stats.loss,
-                progress.updates,
-                run_dir.join("checkpoint.bpk").display()
-            ));
-        }
-        let (next, grad_norm) = apply_update(policy, &mut optim, loss, tape, args.lr);
-        policy = next;
-        progress.updates += 1;
-        progress.episodes += stats.episodes as u64;
-        progress.env_steps += stats.steps as u64;
-        window_steps += stats.steps;
-        recent.push((stats.successes, stats.episodes));
-        if recent.len() > 50 {
-            recent.remove(0);
-        }
-        if window_t.elapsed().as_secs_f64() > 5.0 {
-            steps_per_s = window_steps as f64 / window_t.elapsed().as_secs_f64();
-            window_steps = 0;
-            window_t = Instant::now();
-        }
-        let running = 100.0 * recent.iter().map(|r| r.0).sum::<usize>() as f64
-            / recent.iter().map(|r| r.1).sum::<usize>().max(1) as f64;
-        b.set_position(progress.updates);
-        if progress.updates % 50 == 0 && !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-            eprintln!(
+        drop(sender);
+        let outcome = (|| -> Result<(), String> {
+            while progress.updates < total_updates {
+                if args.max_minutes > 0.0
+                    && started.elapsed().as_secs_f64() > args.max_minutes * 60.0
+                {
+                    eprintln!(
+                        "time limit of {} minutes reached at update {}",
+                        args.max_minutes, progress.updates
+                    );
+                    break;
+                }
+                let (stats, grad_norm, max_l) = if args.workers > 1 {
+                    let u = updates
+                        .recv()
+                        .map_err(|_| "every A3C worker stopped".to_string())?;
+                    (u.stats, u.grad_norm, u.max_optimal)
+                } else {
+                    let max_l = curriculum_max_optimal(progress.episodes, curriculum_until);
+                    sampler.set_max_optimal(max_l);
+                    let mut g = shared.lock().expect("the shared policy");
+                    let policy = g.policy.take().expect("the shared policy is in place");
+                    let (loss, tape, stats) = a2c_loss(
+                        &policy,
+                        &mut cache,
+                        &mut sampler,
+                        words,
+                        &mut rng,
+                        args.envs,
+                        &ad,
+                    );
+                    if stats.loss.is_finite() {
+                        let (next, norm) = apply_update(policy, &mut g.optim, loss, tape, args.lr);
+                        g.policy = Some(next);
+                        g.episodes += stats.episodes as u64;
+                        (stats, norm, max_l)
+                    } else {
+                        g.policy = Some(policy);
+                        (stats, f32::NAN, max_l)
+                    }
+                };
+                if !stats.loss.is_finite() {
+                    b.abandon();
+                    return Err(format!(
+                        "loss became {} at update {}; the last good checkpoint is {}",
+                        stats.loss,
+                        progress.updates,
+                        run_dir.join("checkpoint.bpk").display()
+                    ));
+                }
+                progress.updates += 1;
+                progress.episodes += stats.episodes as u64;
+                progress.env_steps += stats.steps as u64;
+                window_steps += stats.steps;
+                recent.push((stats.successes, stats.episodes));
+                if recent.len() > 50 {
+                    recent.remove(0);
+                }
+                if window_t.elapsed().as_secs_f64() > 5.0 {
+                    steps_per_s = window_steps as f64 / window_t.elapsed().as_secs_f64();
+                    window_steps = 0;
+                    window_t = Instant::now();
+                }
+                let running = 100.0 * recent.iter().map(|r| r.0).sum::<usize>() as f64
+                    / recent.iter().map(|r| r.1).sum::<usize>().max(1) as f64;
+                b.set_position(progress.updates);
+                if progress.updates % 50 == 0
+                    && !std::io::IsTerminal::is_terminal(&std::io::stderr())
+                {
+                    eprintln!(
                 "update {} | episodes {} | {:.0} env steps/s | train Success {:.1}% | last val Success {}",
                 progress.updates,
                 progress.episodes,
@@ -571,73 +702,85 @@ fn train_policy(
                 running,
                 progress.last_val_success.map(|v| format!("{v:.1}%")).unwrap_or("-".into())
             );
-        }
-        b.set_message(format!(
-            "ep {} | {:.0} steps/s | train S {:.1}% | val S {}",
-            progress.episodes,
-            steps_per_s,
-            running,
-            progress
-                .last_val_success
-                .map(|v| format!("{v:.1}%"))
-                .unwrap_or("-".into())
-        ));
-        progress.elapsed_s = elapsed_before + started.elapsed().as_secs_f64();
-        let mut line = serde_json::json!({
-            "update": progress.updates, "episodes": progress.episodes, "env_steps": progress.env_steps,
-            "elapsed_s": progress.elapsed_s, "loss": stats.loss, "policy_loss": stats.policy_loss,
-            "value_loss": stats.value_loss, "entropy": stats.entropy, "train_success": 100.0 * stats.successes as f64 / stats.episodes as f64,
-            "steps_per_s": steps_per_s, "grad_norm": grad_norm, "feature_cache_mb": cache.bytes() as f64 / 1e6,
-            "peak_rss_mb": peak_rss_mb(),
-        });
-        let is_last = progress.updates == total_updates;
-        if progress.updates % args.val_every == 0 || is_last {
-            let frozen = policy.valid();
-            let outcomes: Vec<Outcome> = run_policy_episodes(
-                &frozen,
-                &mut cache,
-                words,
-                worlds,
-                &val_eps,
-                7,
-                50,
-                device,
-                |_| {},
-            )
-            .into_iter()
-            .map(|(o, _)| o)
-            .collect();
-            let report = Report::new(kind.name(), "val-subset", &outcomes);
-            let s = report.overall.success;
-            progress.last_val_success = Some(s);
-            line["val_success"] = s.into();
-            line["val_spl"] = report.overall.spl.into();
-            let bytes = module_bytes(frozen);
-            let mut m = Manifest::new(ArtifactKind::Policy, &bytes, params);
-            m.model = Some(config.clone());
-            m.word_vectors = Some(words.id().to_string());
-            m.training_episodes = progress.episodes;
-            m.encoder_sha256 = Some(encoder_sha.to_string());
-            if progress.best_val_success.is_none_or(|b| s > b) {
-                progress.best_val_success = Some(s);
-                m.best_val_success = Some(s);
-                write_artifact(&run_dir, "best", &m, &bytes)?;
+                }
+                b.set_message(format!(
+                    "ep {} | {:.0} steps/s | train S {:.1}% | val S {}",
+                    progress.episodes,
+                    steps_per_s,
+                    running,
+                    progress
+                        .last_val_success
+                        .map(|v| format!("{v:.1}%"))
+                        .unwrap_or("-".into())
+                ));
+                progress.elapsed_s = elapsed_before + started.elapsed().as_secs_f64();
+                let mut line = serde_json::json!({
+                    "update": progress.updates, "episodes": progress.episodes, "env_steps": progress.env_steps,
+                    "elapsed_s": progress.elapsed_s, "loss": stats.loss, "policy_loss": stats.policy_loss,
+                    "value_loss": stats.value_loss, "entropy": stats.entropy, "train_success": 100.0 * stats.successes as f64 / stats.episodes as f64,
+                    "steps_per_s": steps_per_s, "grad_norm": grad_norm, "max_optimal": max_l, "feature_cache_mb": cache.bytes() as f64 / 1e6,
+                    "peak_rss_mb": peak_rss_mb(),
+                });
+                let is_last = progress.updates == total_updates;
+                if progress.episodes >= next_val || is_last {
+                    while next_val <= progress.episodes {
+                        next_val += val_interval;
+                    }
+                    // The parameters and the optimiser state of one moment (A3C's workers wait).
+                    let (frozen, optim_bytes) = {
+                        let g = shared.lock().expect("the shared policy");
+                        let p = g.policy.as_ref().expect("the shared policy is in place");
+                        let bytes = g
+                            .optim
+                            .into_bytes()
+                            .map_err(|e| format!("optimizer state: {e}"))?;
+                        (p.valid(), bytes)
+                    };
+                    let outcomes: Vec<Outcome> = run_policy_episodes(
+                        &frozen,
+                        &mut cache,
+                        words,
+                        worlds,
+                        &val_eps,
+                        7,
+                        50,
+                        device,
+                        |_| {},
+                    )
+                    .into_iter()
+                    .map(|(o, _)| o)
+                    .collect();
+                    let report = Report::new(kind.name(), "val-subset", &outcomes);
+                    let s = report.overall.success;
+                    progress.last_val_success = Some(s);
+                    line["val_success"] = s.into();
+                    line["val_spl"] = report.overall.spl.into();
+                    let bytes = module_bytes(frozen);
+                    let mut m = Manifest::new(ArtifactKind::Policy, &bytes, params);
+                    m.model = Some(config.clone());
+                    m.word_vectors = Some(words.id().to_string());
+                    m.training_episodes = progress.episodes;
+                    m.encoder_sha256 = Some(encoder_sha.to_string());
+                    if progress.best_val_success.is_none_or(|b| s > b) {
+                        progress.best_val_success = Some(s);
+                        m.best_val_success = Some(s);
+                        write_artifact(&run_dir, "best", &m, &bytes)?;
+                    }
+                    m.best_val_success = progress.best_val_success;
+                    write_artifact(&run_dir, "checkpoint", &m, &bytes)?;
+                    write_atomic(&run_dir.join("optimizer.bpk"), &optim_bytes)?;
+                    write_atomic(
+                        &run_dir.join("progress.json"),
+                        serde_json::to_string_pretty(&progress).unwrap().as_bytes(),
+                    )?;
+                }
+                writeln!(log, "{line}").map_err(|e| e.to_string())?;
             }
-            m.best_val_success = progress.best_val_success;
-            write_artifact(&run_dir, "checkpoint", &m, &bytes)?;
-            write_atomic(
-                &run_dir.join("optimizer.bpk"),
-                &optim
-                    .into_bytes()
-                    .map_err(|e| format!("optimizer state: {e}"))?,
-            )?;
-            write_atomic(
-                &run_dir.join("progress.json"),
-                serde_json::to_string_pretty(&progress).unwrap().as_bytes(),
-            )?;
-        }
-        writeln!(log, "{line}").map_err(|e| e.to_string())?;
-    }
+            Ok(())
+        })();
+        stop.store(true, Ordering::Relaxed);
+        outcome
+    })?;
     b.finish();
     write_curve(&run_dir, kind, args.seed)?;
     // Export the best-validation checkpoint for the page.
