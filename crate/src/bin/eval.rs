@@ -7,6 +7,7 @@ use rayon::prelude::*;
 use spatial_nav::agents::{episode_seed, run_episode, Agent, OracleAgent, RandomAgent};
 use spatial_nav::episodes::{fixed_set, generate_set, scene_episodes, Episode, EpisodeSet};
 use spatial_nav::metrics::{Outcome, Report};
+use spatial_nav::results::{tables_markdown, RunResult};
 use spatial_nav::rng::Rng;
 use spatial_nav::scene::{SceneId, Split};
 use spatial_nav::topdown::scene_sheet;
@@ -64,6 +65,10 @@ struct Args {
     /// into this folder and exit; run after a GENERATOR_VERSION bump.
     #[arg(long, value_name = "DIR")]
     write_data: Option<PathBuf>,
+    /// Print the paper's Tables 1 and 2 (Markdown) from the reports scripts/reproduce.sh wrote
+    /// into DIR (random.json, oracle.json, <system>-s<seed>/test.json) and exit.
+    #[arg(long, value_name = "DIR")]
+    tables: Option<PathBuf>,
 }
 
 fn main() {
@@ -162,7 +167,69 @@ fn load_model(
     Ok((policy, encoder, name))
 }
 
+/// The runs under a `scripts/reproduce.sh` folder: Random and Oracle reports, and each
+/// `<system>-s<seed>/` with its test report, weights manifest and training progress.
+fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<RunResult>, String> {
+    let read_report = |p: &std::path::Path| -> Result<Report, String> {
+        let text =
+            std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{} is not a report: {e}", p.display()))
+    };
+    let mut runs = Vec::new();
+    for scripted in ["random", "oracle"] {
+        let p = dir.join(format!("{scripted}.json"));
+        if p.exists() {
+            runs.push(RunResult {
+                system: scripted.into(),
+                seed: 0,
+                report: read_report(&p)?,
+                parameters: None,
+                training_episodes: None,
+                wall_minutes: None,
+                best_val_success: None,
+            });
+        }
+    }
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| format!("cannot list {}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("test.json").exists())
+        .collect();
+    entries.sort();
+    for run_dir in entries {
+        let name = run_dir.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let (system, seed) = name
+            .rsplit_once("-s")
+            .and_then(|(s, n)| n.parse::<u64>().ok().map(|n| (s.to_string(), n)))
+            .ok_or_else(|| format!("{} is not named <system>-s<seed>", run_dir.display()))?;
+        let model = system.strip_suffix("-a3c").unwrap_or(&system);
+        let manifest =
+            std::fs::read_to_string(run_dir.join("weights").join(format!("{model}.json")))
+                .ok()
+                .and_then(|t| spatial_nav::artifacts::Manifest::from_json(&t).ok());
+        let minutes = std::fs::read_to_string(run_dir.join("run").join("progress.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["elapsed_s"].as_f64())
+            .map(|s| s / 60.0);
+        runs.push(RunResult {
+            report: read_report(&run_dir.join("test.json"))?,
+            system,
+            seed,
+            parameters: manifest.as_ref().map(|m| m.parameters),
+            training_episodes: manifest.as_ref().map(|m| m.training_episodes),
+            wall_minutes: minutes,
+            best_val_success: manifest.and_then(|m| m.best_val_success),
+        });
+    }
+    Ok(runs)
+}
+
 fn run(args: Args) -> Result<(), String> {
+    if let Some(dir) = &args.tables {
+        print!("{}", tables_markdown(&reproduced_runs(dir)?));
+        return Ok(());
+    }
     if let Some(scene) = &args.render_scene {
         let id = SceneId::parse(scene)?;
         let world = World::generate(id);

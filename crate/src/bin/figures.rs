@@ -1,0 +1,309 @@
+//! The paper's Figures 2, 4 and 5 on our test episodes, as PNG, drawn from the shipped weights:
+//! Fig. 5 the β proportions over the steps of the test episodes, Fig. 2 a path-sampling strip of
+//! one episode (map, views and the four attention maps at chosen steps), Fig. 4 four top-down
+//! comparisons of ours and the baseline on the same episodes.
+
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use spatial_nav::app::App;
+use spatial_nav::figures::{attention_overlay, beta_chart, beta_shares, captioned, column, row};
+use spatial_nav::image::Image;
+use spatial_nav::live::StepView;
+use std::path::{Path, PathBuf};
+
+#[derive(Parser, Debug)]
+#[command(
+    about = "Draw the paper's Figures 2, 4 and 5 (PNG) from trained weights on the fixed episodes"
+)]
+struct Args {
+    /// Folder holding encoder, ours and baseline weights (.json + .bpk).
+    #[arg(long, default_value = "web/weights")]
+    weights: PathBuf,
+    /// Output folder for fig2_path.png, fig4_side_by_side.png, fig5_beta.png and figures.json.
+    #[arg(long, default_value = "docs/figures")]
+    out: PathBuf,
+    /// Split whose fixed episodes are played: val or test.
+    #[arg(long, default_value = "test")]
+    split: String,
+    /// Play every K-th episode of the split (1 = all 1000; the set is ordered by room and scene,
+    /// so any K keeps every room and scene).
+    #[arg(long, default_value_t = 1)]
+    stride: usize,
+    /// Steps shown in the β chart (later steps are rare).
+    #[arg(long, default_value_t = 60)]
+    beta_steps: usize,
+}
+
+/// One played episode: every step's view (before the action) and what the agent computed.
+struct Played {
+    index: usize,
+    steps: Vec<StepView>,
+    success: bool,
+}
+
+fn load(app: &mut App, dir: &Path, name: &str) -> Result<(), String> {
+    let read = |ext: &str| {
+        let p = dir.join(format!("{name}.{ext}"));
+        std::fs::read(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))
+    };
+    let manifest = String::from_utf8(read("json")?).map_err(|e| format!("{name}.json: {e}"))?;
+    let bytes = read("bpk")?;
+    if name == "encoder" {
+        app.load_encoder(&manifest, &bytes).map(|_| ())
+    } else {
+        app.load_policy(&manifest, &bytes).map(|_| ())
+    }
+}
+
+fn play(app: &mut App, agent: &str, split: &str, index: usize) -> Result<Played, String> {
+    let run = app.start_fixed(agent, split, index)?;
+    let mut steps = Vec::new();
+    loop {
+        let v = app.step(run, None)?;
+        let done = v.done;
+        steps.push(v);
+        if done {
+            break;
+        }
+    }
+    app.close(run);
+    let success = steps.last().is_some_and(|v| v.success);
+    Ok(Played {
+        index,
+        steps,
+        success,
+    })
+}
+
+fn save(img: &Image, path: &Path) -> Result<(), String> {
+    std::fs::write(path, img.to_png())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    println!("wrote {} ({}×{})", path.display(), img.width, img.height);
+    Ok(())
+}
+
+/// Replays `index` for `agent` and returns the frames before each step (size² RGB) and the map
+/// at the end; with `other`, the other agent's path is drawn on the same map.
+fn replay_frames(
+    app: &mut App,
+    agent: &str,
+    other: Option<&str>,
+    split: &str,
+    index: usize,
+    size: usize,
+) -> Result<(Vec<Image>, Vec<StepView>, Image), String> {
+    let run = app.start_fixed(agent, split, index)?;
+    let mut frames = Vec::new();
+    let mut views = Vec::new();
+    loop {
+        frames.push(app.frame(run, size)?);
+        let v = app.step(run, None)?;
+        let done = v.done;
+        views.push(v);
+        if done {
+            break;
+        }
+    }
+    let other_run = match other {
+        Some(o) => {
+            let r = app.start_fixed(o, split, index)?;
+            while !app.step(r, None)?.done {}
+            Some(r)
+        }
+        None => None,
+    };
+    let map = app.map(run, other_run, 40.0)?;
+    app.close(run);
+    if let Some(r) = other_run {
+        app.close(r);
+    }
+    Ok((frames, views, map))
+}
+
+fn verdict(v: &StepView) -> String {
+    format!(
+        "{} P={} L={} SPL={:.0}%",
+        if v.success { "success" } else { "failure" },
+        v.step,
+        v.optimal,
+        100.0 * v.spl
+    )
+}
+
+fn run(args: Args) -> Result<(), String> {
+    let mut app = App::new();
+    for name in ["encoder", "ours", "baseline"] {
+        load(&mut app, &args.weights, name)?;
+    }
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let episodes = app.episodes(&args.split)?;
+    if args.stride == 0 {
+        return Err("--stride must be at least 1".into());
+    }
+    let played: Vec<usize> = (0..episodes.len()).step_by(args.stride).collect();
+    let n = played.len();
+    let bar = ProgressBar::new(2 * n as u64).with_style(
+        ProgressStyle::with_template("playing [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}")
+            .expect("valid template"),
+    );
+    let mut ours = Vec::with_capacity(n);
+    let mut baseline = Vec::with_capacity(n);
+    for &i in &played {
+        ours.push(play(&mut app, "ours", &args.split, i)?);
+        bar.inc(1);
+        baseline.push(play(&mut app, "baseline", &args.split, i)?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+
+    // Fig. 5: mean β shares at each step over the episodes still running.
+    let t_max = args.beta_steps;
+    let mut sums = vec![[0.0f64; 3]; t_max];
+    let mut counts = vec![0usize; t_max];
+    for p in &ours {
+        for (t, v) in p.steps.iter().take(t_max).enumerate() {
+            if let Some(s) = v.maps.as_ref().and_then(|m| beta_shares(&m.beta)) {
+                for k in 0..3 {
+                    sums[t][k] += s[k] as f64;
+                }
+                counts[t] += 1;
+            }
+        }
+    }
+    let used = counts.iter().take_while(|&&c| c > 0).count();
+    let shares: Vec<[f32; 3]> = (0..used)
+        .map(|t| sums[t].map(|s| (s / counts[t] as f64) as f32))
+        .collect();
+    let overall = {
+        let total: f64 = counts[..used].iter().sum::<usize>() as f64;
+        let o = sums[..used].iter().fold([0.0f64; 3], |acc, s| {
+            [acc[0] + s[0], acc[1] + s[1], acc[2] + s[2]]
+        });
+        o.map(|x| x / total.max(1.0))
+    };
+    let title = format!(
+        "Fig. 5: beta proportions per step, ours, {} {} episodes",
+        n, args.split
+    );
+    save(
+        &beta_chart(&shares, &counts[..used], &title),
+        &args.out.join("fig5_beta.png"),
+    )?;
+
+    // Fig. 2: the first successful episode of ours with 8 to 30 actions.
+    let pick = ours
+        .iter()
+        .find(|p| p.success && (8..=30).contains(&p.steps.len()))
+        .or_else(|| ours.iter().find(|p| p.success))
+        .or_else(|| ours.first())
+        .ok_or("no episodes played")?;
+    let fig2_index = pick.index;
+    let (frames, views, map) = replay_frames(&mut app, "ours", None, &args.split, fig2_index, 160)?;
+    let last = views.last().expect("an episode has a step");
+    let picks: Vec<usize> = {
+        let len = views.len();
+        let mut v: Vec<usize> = (0..4).map(|k| k * (len - 1) / 3).collect();
+        v.dedup();
+        v
+    };
+    let info = &episodes[fig2_index];
+    let mut rows = Vec::new();
+    for &t in &picks {
+        let maps = views[t].maps.as_ref().ok_or("ours reports no attention")?;
+        let mut cells = vec![captioned(
+            &frames[t],
+            &[
+                format!("step {}: {}", t + 1, views[t].action),
+                String::from("view"),
+            ],
+        )];
+        for (name, m) in [
+            ("p", &maps.p),
+            ("p_g", &maps.p_g),
+            ("p_a", &maps.p_a),
+            ("p_m", &maps.p_m),
+        ] {
+            let (im, lo, hi) = attention_overlay(&frames[t], m, 0.55);
+            cells.push(captioned(
+                &im,
+                &[name.to_string(), format!("{lo:.4}..{hi:.4}")],
+            ));
+        }
+        rows.push(row(&cells, 6));
+    }
+    let strip = column(&rows, 8);
+    let head = captioned(
+        &map,
+        &[
+            format!("Fig. 2: {} episode {}", args.split, fig2_index),
+            format!("{} {}, ours", info.scene, info.target),
+            verdict(last),
+        ],
+    );
+    save(&row(&[head, strip], 12), &args.out.join("fig2_path.png"))?;
+
+    // Fig. 4: four episodes in different rooms where ours succeeds and the baseline fails
+    // (then any where ours succeeds), ours red, baseline blue.
+    let mut chosen: Vec<usize> = Vec::new();
+    for want_baseline_fail in [true, false] {
+        for (o, b) in ours.iter().zip(&baseline) {
+            let room = episodes[o.index].room;
+            if chosen.len() < 4
+                && o.success
+                && (!want_baseline_fail || !b.success)
+                && !chosen.contains(&o.index)
+                && !chosen.iter().any(|&c| episodes[c].room == room)
+            {
+                chosen.push(o.index);
+            }
+        }
+    }
+    let mut panels = Vec::new();
+    for &i in &chosen {
+        let (_, views, map) =
+            replay_frames(&mut app, "ours", Some("baseline"), &args.split, i, 64)?;
+        let b = baseline
+            .iter()
+            .find(|p| p.index == i)
+            .and_then(|p| p.steps.last())
+            .expect("the baseline played this episode");
+        let e = &episodes[i];
+        panels.push(captioned(
+            &map,
+            &[
+                format!("{} episode {i}: {} {}", args.split, e.scene, e.target),
+                format!("ours (red): {}", verdict(views.last().expect("a step"))),
+                format!("baseline (blue): {}", verdict(b)),
+            ],
+        ));
+    }
+    if panels.is_empty() {
+        return Err("ours succeeded on no episode: nothing to compare in Fig. 4".into());
+    }
+    save(&row(&panels, 14), &args.out.join("fig4_side_by_side.png"))?;
+
+    let summary = serde_json::json!({
+        "split": args.split,
+        "episodes": n,
+        "stride": args.stride,
+        "ours_success": ours.iter().filter(|p| p.success).count(),
+        "baseline_success": baseline.iter().filter(|p| p.success).count(),
+        "beta_share_mean": {"target": overall[0], "action": overall[1], "memory": overall[2]},
+        "fig2_episode": fig2_index,
+        "fig2_steps": picks.iter().map(|t| t + 1).collect::<Vec<_>>(),
+        "fig4_episodes": chosen,
+    });
+    let path = args.out.join("figures.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&summary).expect("json"))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    println!("{summary}");
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run(Args::parse()) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}

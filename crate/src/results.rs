@@ -1,0 +1,277 @@
+//! The paper's Tables 1 and 2 from measured test reports: each system's mean and spread over
+//! seeds in the paper's columns, beside the paper's own numbers (SPEC §3), plus a per-room table.
+//! Plain data in, Markdown out; `eval --tables` feeds it the reports `scripts/reproduce.sh`
+//! writes.
+
+use crate::metrics::{Report, Summary};
+use std::collections::BTreeMap;
+
+/// One system's row of the paper: SPL, Success, SPL L≥5, Success L≥5 (AI2-THOR, SPEC §3).
+pub struct PaperRow {
+    pub system: &'static str,
+    pub label: &'static str,
+    pub table: u8,
+    pub numbers: Option<[f64; 4]>,
+}
+
+/// The systems in the order the paper's tables list them; `system` is our `--model` name
+/// (`ours-a3c` for ours trained with A3C).
+pub const PAPER_ROWS: &[PaperRow] = &[
+    PaperRow {
+        system: "random",
+        label: "Random",
+        table: 1,
+        numbers: None,
+    },
+    PaperRow {
+        system: "baseline",
+        label: "Non-adaptive A3C (SAVN's baseline)",
+        table: 1,
+        numbers: Some([14.68, 33.04, 11.69, 21.44]),
+    },
+    PaperRow {
+        system: "ours-a3c",
+        label: "Ours (A3C)",
+        table: 1,
+        numbers: Some([16.99, 43.20, 15.51, 31.71]),
+    },
+    PaperRow {
+        system: "ours",
+        label: "Ours (A2C)",
+        table: 1,
+        numbers: Some([17.88, 46.20, 15.94, 32.63]),
+    },
+    PaperRow {
+        system: "oracle",
+        label: "Oracle (shortest path)",
+        table: 1,
+        numbers: None,
+    },
+    PaperRow {
+        system: "ours",
+        label: "Ours (A2C)",
+        table: 2,
+        numbers: Some([17.88, 46.20, 15.94, 32.63]),
+    },
+    PaperRow {
+        system: "mha",
+        label: "Ours (MHA)",
+        table: 2,
+        numbers: Some([9.80, 30.70, 8.29, 20.36]),
+    },
+    PaperRow {
+        system: "no-target",
+        label: "Ours w/o p_g",
+        table: 2,
+        numbers: Some([9.41, 29.60, 7.93, 19.01]),
+    },
+    PaperRow {
+        system: "no-action",
+        label: "Ours w/o p_a",
+        table: 2,
+        numbers: Some([14.41, 41.00, 13.07, 29.64]),
+    },
+    PaperRow {
+        system: "no-memory",
+        label: "Ours w/o p_m",
+        table: 2,
+        numbers: Some([15.39, 45.60, 14.07, 33.08]),
+    },
+    PaperRow {
+        system: "beta1",
+        label: "Ours β=1",
+        table: 2,
+        numbers: Some([13.88, 38.80, 11.30, 26.35]),
+    },
+    PaperRow {
+        system: "concat",
+        label: "Concat (3×3136 into the LSTM)",
+        table: 2,
+        numbers: None,
+    },
+];
+
+/// One trained (or scripted) run: its test report and what it cost.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub system: String,
+    pub seed: u64,
+    pub report: Report,
+    pub parameters: Option<usize>,
+    pub training_episodes: Option<u64>,
+    pub wall_minutes: Option<f64>,
+    pub best_val_success: Option<f64>,
+}
+
+fn columns(s: &Summary) -> [f64; 4] {
+    [s.spl, s.success, s.spl_l5, s.success_l5]
+}
+
+/// "mean" for one value, "mean (min–max)" for several.
+pub fn mean_and_spread(values: &[f64]) -> String {
+    match values {
+        [] => "–".into(),
+        [v] => format!("{v:.2}"),
+        _ => {
+            let mean = values.iter().sum::<f64>() / values.len() as f64;
+            let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            format!("{mean:.2} ({lo:.2}–{hi:.2})")
+        }
+    }
+}
+
+fn optional<T: std::fmt::Display>(v: Option<T>) -> String {
+    v.map(|x| x.to_string()).unwrap_or_else(|| "–".into())
+}
+
+/// Tables 1 and 2 and the per-room Success table, in Markdown.
+pub fn tables_markdown(runs: &[RunResult]) -> String {
+    let mut by_system: BTreeMap<&str, Vec<&RunResult>> = BTreeMap::new();
+    for r in runs {
+        by_system.entry(r.system.as_str()).or_default().push(r);
+    }
+    let mut out = String::new();
+    for (table, title) in [
+        (1u8, "Table 1: navigation on the 1000 test episodes"),
+        (2, "Table 2: ablations"),
+    ] {
+        out += &format!("### {title}\n\n");
+        out += "| system | seeds | parameters | episodes (tested checkpoint) | run wall min | SPL | Success | SPL L≥5 | Success L≥5 | paper SPL | paper Success | paper SPL L≥5 | paper Success L≥5 |\n";
+        out += "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        for row in PAPER_ROWS.iter().filter(|r| r.table == table) {
+            let got = by_system.get(row.system).cloned().unwrap_or_default();
+            let scripted = matches!(row.system, "random" | "oracle");
+            let seeds = if got.is_empty() {
+                "not run".to_string()
+            } else if scripted {
+                "–".to_string()
+            } else {
+                got.iter()
+                    .map(|r| r.seed.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let ours: Vec<String> = (0..4)
+                .map(|k| {
+                    let v: Vec<f64> = got.iter().map(|r| columns(&r.report.overall)[k]).collect();
+                    mean_and_spread(&v)
+                })
+                .collect();
+            let first = got.first();
+            let paper: Vec<String> = match row.numbers {
+                Some(n) => n.iter().map(|v| format!("{v:.2}")).collect(),
+                None => vec!["–".into(); 4],
+            };
+            let episodes = first.and_then(|r| r.training_episodes);
+            let minutes: Vec<f64> = got.iter().filter_map(|r| r.wall_minutes).collect();
+            out += &format!(
+                "| {} | {} | {} | {} | {} | {} | {} |\n",
+                row.label,
+                seeds,
+                optional(first.and_then(|r| r.parameters)),
+                optional(episodes),
+                if minutes.is_empty() {
+                    "–".into()
+                } else {
+                    mean_and_spread(&minutes)
+                },
+                ours.join(" | "),
+                paper.join(" | "),
+            );
+        }
+        out += "\n";
+    }
+    out += "### Success by room type (mean over seeds)\n\n";
+    let rooms: Vec<String> = runs
+        .first()
+        .map(|r| r.report.by_room.keys().cloned().collect())
+        .unwrap_or_default();
+    out += &format!(
+        "| system | {} |\n|---|{}\n",
+        rooms.join(" | "),
+        "---:|".repeat(rooms.len())
+    );
+    let mut listed: Vec<&str> = Vec::new();
+    for row in PAPER_ROWS {
+        if listed.contains(&row.system) {
+            continue;
+        }
+        listed.push(row.system);
+        let Some(got) = by_system.get(row.system) else {
+            continue;
+        };
+        let cells: Vec<String> = rooms
+            .iter()
+            .map(|room| {
+                let v: Vec<f64> = got
+                    .iter()
+                    .filter_map(|r| r.report.by_room.get(room).map(|s| s.success))
+                    .collect();
+                mean_and_spread(&v)
+            })
+            .collect();
+        out += &format!("| {} | {} |\n", row.label, cells.join(" | "));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(success: f64) -> Report {
+        let s = Summary {
+            episodes: 1000,
+            success,
+            spl: success / 2.0,
+            success_l5: success / 3.0,
+            spl_l5: success / 4.0,
+            episodes_l5: 800,
+        };
+        Report {
+            agent: "x".into(),
+            split: "test".into(),
+            episodes: 1000,
+            overall: s.clone(),
+            by_room: [("kitchen".to_string(), s)].into_iter().collect(),
+        }
+    }
+
+    fn run(system: &str, seed: u64, success: f64) -> RunResult {
+        RunResult {
+            system: system.into(),
+            seed,
+            report: report(success),
+            parameters: Some(7),
+            training_episodes: Some(100),
+            wall_minutes: Some(1.5),
+            best_val_success: None,
+        }
+    }
+
+    #[test]
+    fn spread_over_seeds() {
+        assert_eq!(mean_and_spread(&[]), "–");
+        assert_eq!(mean_and_spread(&[3.0]), "3.00");
+        assert_eq!(mean_and_spread(&[2.0, 4.0, 9.0]), "5.00 (2.00–9.00)");
+    }
+
+    #[test]
+    fn tables_hold_every_paper_row_and_our_seeds() {
+        let md = tables_markdown(&[
+            run("ours", 1, 10.0),
+            run("ours", 2, 20.0),
+            run("baseline", 1, 8.0),
+        ]);
+        for row in PAPER_ROWS {
+            assert!(md.contains(row.label), "{} missing", row.label);
+        }
+        // Ours: Success mean 15 over seeds 1 and 2, SPL 7.5; the paper's 46.20 beside it.
+        assert!(md.contains("| Ours (A2C) | 1, 2 | 7 | 100 | 1.50 (1.50–1.50) | 7.50 (5.00–10.00) | 15.00 (10.00–20.00) |"));
+        assert!(md.contains("46.20"));
+        assert!(md.contains("| Ours (MHA) | not run |"));
+        assert!(md
+            .contains("| Non-adaptive A3C (SAVN's baseline) | 1 | 7 | 100 | 1.50 | 4.00 | 8.00 |"));
+    }
+}

@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# Reproduces the paper's Tables 1 and 2 on our simulator (issue 5): trains every system with the
+# same budget and seeds, keeps each run's best-validation checkpoint (the paper's model
+# selection), evaluates it on the 1000 test episodes, and writes each report as JSON beside its
+# weights; then prints the tables (docs/RESULTS.md's source).
+#
+#   scripts/reproduce.sh                 # everything not done yet, JOBS runs at a time
+#   SYSTEMS="ours baseline" SEEDS="1 2" scripts/reproduce.sh
+#   EPISODES=40000 MINUTES=45 scripts/reproduce.sh   # a smaller budget
+#
+# Every run lives in runs/reproduce/<system>-s<seed>/ (checkpoints, log, curve, weights,
+# test.json). A finished run (test.json present) is skipped; a run cut off resumes from its last
+# checkpoint. The encoder is web/weights/encoder.*, shared by all systems (frozen, as the paper's
+# ResNet18). Random and Oracle need no training. JOBS=2 runs two trainings at once, one core
+# each (flex is as fast on one thread as on two at these shapes: docs/TRAINING.md).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+EPISODES=${EPISODES:-80000}
+MINUTES=${MINUTES:-70}   # train's default
+JOBS=${JOBS:-2}
+ROOT=${ROOT:-runs/reproduce}
+# The paper's rows: seeds 1 and 2 for ours and the baseline, seed 1 for the ablations and for
+# ours-a3c (ours trained by 2 asynchronous workers of 6 episodes each; it uses both cores, so it
+# runs alone, after the others).
+SYSTEMS=${SYSTEMS:-"ours baseline mha no-target no-action no-memory beta1 concat ours-a3c"}
+SEEDS=${SEEDS:-"1 2"}
+ABLATION_SEEDS=${ABLATION_SEEDS:-"1"}
+
+test -s web/weights/encoder.bpk || { echo "web/weights/encoder.bpk is missing: run 'cargo run --release --bin train -- --stage encoder' first" >&2; exit 1; }
+cargo build --release --quiet --bin train --bin eval
+mkdir -p "$ROOT"
+
+cargo run --release --quiet --bin eval -- --agent random --split test --json "$ROOT/random.json" >/dev/null
+cargo run --release --quiet --bin eval -- --agent oracle --split test --json "$ROOT/oracle.json" >/dev/null
+
+one_run() {  # system seed
+  local system=$1 seed=$2 dir="$ROOT/$1-s$2" model=$1 extra=() threads=1
+  if [ "$system" = ours-a3c ]; then model=ours; extra=(--workers 2 --envs 6); threads=2; fi
+  if [ -s "$dir/test.json" ]; then echo "$system seed $seed: done ($dir/test.json)"; return 0; fi
+  mkdir -p "$dir/weights"
+  cp web/weights/encoder.json web/weights/encoder.bpk "$dir/weights/"
+  local resume=()
+  [ -s "$dir/run/checkpoint.bpk" ] && resume=(--resume)
+  echo "$system seed $seed: training (log $dir/train.log)"
+  RAYON_NUM_THREADS=$threads target/release/train --stage policy --model "$model" --seed "$seed" \
+    --episodes "$EPISODES" --max-minutes "$MINUTES" --out "$dir/weights" --run-dir "$dir/run" \
+    "${extra[@]}" "${resume[@]}" >>"$dir/train.log" 2>&1
+  target/release/eval --agent model --model "$model" --weights "$dir/weights/$model.json" \
+    --split test --json "$dir/test.json.tmp" >"$dir/test.md"
+  mv "$dir/test.json.tmp" "$dir/test.json"
+  echo "$system seed $seed: $(grep -m1 -i 'overall' "$dir/test.md" || true)"
+}
+
+runs=()
+for system in $SYSTEMS; do
+  [ "$system" = ours-a3c ] && continue
+  case $system in ours|baseline) seeds=$SEEDS ;; *) seeds=$ABLATION_SEEDS ;; esac
+  for seed in $seeds; do runs+=("$system $seed"); done
+done
+running=0
+for r in "${runs[@]}"; do
+  # shellcheck disable=SC2086
+  one_run $r &
+  running=$((running + 1))
+  if [ "$running" -ge "$JOBS" ]; then wait -n || echo "a run failed; see its train.log" >&2; running=$((running - 1)); fi
+done
+wait || true
+case " $SYSTEMS " in
+  *" ours-a3c "*) for seed in $ABLATION_SEEDS; do one_run ours-a3c "$seed" || echo "ours-a3c seed $seed failed" >&2; done ;;
+esac
+
+target/release/eval --tables "$ROOT" | tee "$ROOT/tables.md"
+
+# The small files of every finished run, in the same layout (so `eval --tables` reads them
+# too), for docs/RESULTS.md: reports, manifests, progress, logs and curves. Weights stay in runs/.
+PUBLISH=${PUBLISH:-docs/results/reproduce}
+mkdir -p "$PUBLISH"
+cp "$ROOT/random.json" "$ROOT/oracle.json" "$ROOT/tables.md" "$PUBLISH/"
+for dir in "$ROOT"/*/; do
+  name=$(basename "$dir")
+  [ -s "$dir/test.json" ] || continue
+  mkdir -p "$PUBLISH/$name/weights" "$PUBLISH/$name/run"
+  cp "$dir/test.json" "$dir/test.md" "$PUBLISH/$name/" 2>/dev/null || cp "$dir/test.json" "$PUBLISH/$name/"
+  for f in "$dir"/weights/*.json; do
+    case $(basename "$f") in encoder.json) ;; *) cp "$f" "$PUBLISH/$name/weights/" ;; esac
+  done
+  for f in progress.json log.jsonl curve.svg; do
+    [ -e "$dir/run/$f" ] && cp "$dir/run/$f" "$PUBLISH/$name/run/"
+  done
+done
+echo "published to $PUBLISH"
