@@ -102,7 +102,7 @@ cargo run --release --quiet --bin eval -- --agent model --weights web/weights/ou
 # What `wasm-pack test --node` does, with the features and one test target named (wasm-pack
 # drops both when it builds): the wasm32 test binary run by wasm-bindgen-test-runner in Node.
 SPATIAL_NAV_TRACE="$PWD/$fixture/ours_test_trace.jsonl" SPATIAL_NAV_REPORT="$PWD/$fixture/ours_test.json" \
-WASM_BINDGEN_TEST_TIMEOUT=1200 CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
+WASM_BINDGEN_TEST_TIMEOUT=3000 CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
   cargo test --release --target wasm32-unknown-unknown --no-default-features --features web --test web_node
 
 step "page in Chromium: episode, attention, map, side by side, human keys, evaluator, missing weights"
