@@ -55,17 +55,33 @@ fn load(app: &mut App, dir: &Path, name: &str) -> Result<(), String> {
     }
 }
 
-fn play(app: &mut App, agent: &str, split: &str, index: usize) -> Result<Played, String> {
+/// Plays fixed episode `index` for `agent` to its end and leaves the run open (for its map);
+/// with `frame_size`, also returns the view before each step (size² RGB).
+fn play_open(
+    app: &mut App,
+    agent: &str,
+    split: &str,
+    index: usize,
+    frame_size: Option<usize>,
+) -> Result<(u32, Vec<Image>, Vec<StepView>), String> {
     let run = app.start_fixed(agent, split, index)?;
+    let mut frames = Vec::new();
     let mut steps = Vec::new();
     loop {
+        if let Some(size) = frame_size {
+            frames.push(app.frame(run, size)?);
+        }
         let v = app.step(run, None)?;
         let done = v.done;
         steps.push(v);
         if done {
-            break;
+            return Ok((run, frames, steps));
         }
     }
+}
+
+fn play(app: &mut App, agent: &str, split: &str, index: usize) -> Result<Played, String> {
+    let (run, _, steps) = play_open(app, agent, split, index, None)?;
     app.close(run);
     let success = steps.last().is_some_and(|v| v.success);
     Ok(Played {
@@ -80,44 +96,6 @@ fn save(img: &Image, path: &Path) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     println!("wrote {} ({}×{})", path.display(), img.width, img.height);
     Ok(())
-}
-
-/// Replays `index` for `agent` and returns the frames before each step (size² RGB) and the map
-/// at the end; with `other`, the other agent's path is drawn on the same map.
-fn replay_frames(
-    app: &mut App,
-    agent: &str,
-    other: Option<&str>,
-    split: &str,
-    index: usize,
-    size: usize,
-) -> Result<(Vec<Image>, Vec<StepView>, Image), String> {
-    let run = app.start_fixed(agent, split, index)?;
-    let mut frames = Vec::new();
-    let mut views = Vec::new();
-    loop {
-        frames.push(app.frame(run, size)?);
-        let v = app.step(run, None)?;
-        let done = v.done;
-        views.push(v);
-        if done {
-            break;
-        }
-    }
-    let other_run = match other {
-        Some(o) => {
-            let r = app.start_fixed(o, split, index)?;
-            while !app.step(r, None)?.done {}
-            Some(r)
-        }
-        None => None,
-    };
-    let map = app.map(run, other_run, 40.0)?;
-    app.close(run);
-    if let Some(r) = other_run {
-        app.close(r);
-    }
-    Ok((frames, views, map))
 }
 
 fn verdict(v: &StepView) -> String {
@@ -199,7 +177,9 @@ fn run(args: Args) -> Result<(), String> {
         .or_else(|| ours.first())
         .ok_or("no episodes played")?;
     let fig2_index = pick.index;
-    let (frames, views, map) = replay_frames(&mut app, "ours", None, &args.split, fig2_index, 160)?;
+    let (run, frames, views) = play_open(&mut app, "ours", &args.split, fig2_index, Some(160))?;
+    let map = app.map(run, None, 40.0)?;
+    app.close(run);
     let last = views.last().expect("an episode has a step");
     let picks: Vec<usize> = {
         let len = views.len();
@@ -261,20 +241,21 @@ fn run(args: Args) -> Result<(), String> {
     }
     let mut panels = Vec::new();
     for &i in &chosen {
-        let (_, views, map) =
-            replay_frames(&mut app, "ours", Some("baseline"), &args.split, i, 64)?;
-        let b = baseline
-            .iter()
-            .find(|p| p.index == i)
-            .and_then(|p| p.steps.last())
-            .expect("the baseline played this episode");
+        let (o_run, _, o_steps) = play_open(&mut app, "ours", &args.split, i, None)?;
+        let (b_run, _, b_steps) = play_open(&mut app, "baseline", &args.split, i, None)?;
+        let map = app.map(o_run, Some(b_run), 40.0)?;
+        app.close(o_run);
+        app.close(b_run);
         let e = &episodes[i];
         panels.push(captioned(
             &map,
             &[
                 format!("{} episode {i}: {} {}", args.split, e.scene, e.target),
-                format!("ours (red): {}", verdict(views.last().expect("a step"))),
-                format!("baseline (blue): {}", verdict(b)),
+                format!("ours (red): {}", verdict(o_steps.last().expect("a step"))),
+                format!(
+                    "baseline (blue): {}",
+                    verdict(b_steps.last().expect("a step"))
+                ),
             ],
         ));
     }

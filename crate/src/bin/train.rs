@@ -293,6 +293,7 @@ fn run(args: Args) -> Result<(), String> {
 
 /// Encoder frames and their labels: RGB, per-cell class presence and depth, and for each frame
 /// its scene and state (to score target visibility on validation frames).
+#[derive(Default)]
 struct EncoderData {
     rgb: Vec<u8>,
     cover: Vec<f32>,
@@ -321,12 +322,7 @@ fn encoder_dataset(
                 .filter(|&s| !w.visible(s).is_empty())
                 .collect();
             let mut frame = Frame::default();
-            let mut out = EncoderData {
-                rgb: Vec::new(),
-                cover: Vec::new(),
-                depth: Vec::new(),
-                states: Vec::new(),
-            };
+            let mut out = EncoderData::default();
             for i in 0..per {
                 let state = if i % 2 == 1 && !seeing.is_empty() {
                     seeing[rng.below(seeing.len())]
@@ -350,12 +346,7 @@ fn encoder_dataset(
             out
         })
         .collect();
-    let mut all = EncoderData {
-        rgb: Vec::new(),
-        cover: Vec::new(),
-        depth: Vec::new(),
-        states: Vec::new(),
-    };
+    let mut all = EncoderData::default();
     for c in chunks {
         all.rgb.extend(c.rgb);
         all.cover.extend(c.cover);
