@@ -74,8 +74,9 @@ tables=target/smoke-tables
 rm -rf "$tables" && mkdir -p "$tables/ours-s1/weights" "$tables/ours-s1/run"
 cp target/random_test.json "$tables/random.json" && cp target/oracle_test.json "$tables/oracle.json"
 cp "$smoke/eval.json" "$tables/ours-s1/test.json" && cp "$smoke/weights/ours.json" "$tables/ours-s1/weights/"
-cp "$smoke/run/progress.json" "$tables/ours-s1/run/"
-cargo run --release --quiet --bin eval -- --tables "$tables" > "$tables/tables.md"
+cp "$smoke/run/progress.json" "$smoke/run/log.jsonl" "$tables/ours-s1/run/"
+cargo run --release --quiet --bin eval -- --tables "$tables" --curves "$tables/curves.svg" > "$tables/tables.md"
+grep -q "<polyline" "$tables/curves.svg" && grep -q "ours s1" "$tables/curves.svg"
 grep -q "| Ours (A2C) | 1 | 7540362 | " "$tables/tables.md" || { echo "tables lack the smoke run:"; cat "$tables/tables.md"; exit 1; } >&2
 grep -q "| Ours (MHA) | not run |" "$tables/tables.md"
 # Wrong model, corrupt and truncated weights are refused with a message naming the problem.

@@ -35,6 +35,40 @@ pub fn learning_curve_svg(jsonl: &str, title: &str) -> String {
     )
 }
 
+/// Validation points (episodes, Success) of a training JSONL log.
+pub fn validation_points(jsonl: &str) -> Vec<(f64, f64)> {
+    jsonl
+        .lines()
+        .filter_map(|line| serde_json::from_str::<serde_json::Value>(line).ok())
+        .filter_map(|v| Some((v["episodes"].as_f64()?, v["val_success"].as_f64()?)))
+        .collect()
+}
+
+/// Distinguishable line colours (Tableau 10, black, light blue): one per run of the
+/// reproduction's 12, cycled beyond.
+const PALETTE: [&str; 12] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+    "#bcbd22", "#17becf", "#000000", "#aec7e8",
+];
+
+/// Validation Success against training episodes for several runs on one chart: `runs` are
+/// (label, JSONL log) pairs.
+pub fn validation_curves_svg(title: &str, runs: &[(String, String)]) -> String {
+    let points: Vec<Vec<(f64, f64)>> = runs.iter().map(|(_, log)| validation_points(log)).collect();
+    let series: Vec<Series> = runs
+        .iter()
+        .zip(&points)
+        .enumerate()
+        .map(|(k, ((label, _), pts))| (label.as_str(), PALETTE[k % PALETTE.len()], pts.as_slice()))
+        .collect();
+    line_plot(
+        title,
+        "training episodes",
+        "validation Success (%)",
+        &series,
+    )
+}
+
 /// One named, coloured series of (x, y) points.
 pub type Series<'a> = (&'a str, &'a str, &'a [(f64, f64)]);
 
@@ -113,6 +147,23 @@ mod tests {
         assert!(svg.starts_with("<svg"));
         assert_eq!(svg.matches("<polyline").count(), 2);
         assert!(svg.contains("t &amp; &lt;x&gt;"));
+    }
+
+    #[test]
+    fn validation_curves_draw_one_line_per_run_from_its_val_points() {
+        let a = "{\"episodes\":12,\"train_success\":10.0}\n{\"episodes\":24,\"val_success\":15.0}\n{\"episodes\":36,\"val_success\":25.5}\n";
+        let b = "{\"episodes\":24,\"val_success\":5.0}\n";
+        assert_eq!(validation_points(a), [(24.0, 15.0), (36.0, 25.5)]);
+        let svg = validation_curves_svg(
+            "v",
+            &[
+                ("ours s1".into(), a.into()),
+                ("baseline s1".into(), b.into()),
+            ],
+        );
+        assert_eq!(svg.matches("<polyline").count(), 2);
+        assert!(svg.contains("ours s1") && svg.contains("baseline s1"));
+        assert!(svg.contains(PALETTE[0]) && svg.contains(PALETTE[1]));
     }
 
     #[test]

@@ -98,6 +98,9 @@ pub struct RunResult {
     pub seed: u64,
     pub report: Report,
     pub parameters: Option<usize>,
+    /// Episodes the run trained in all (its budget, or where the time cap stopped it).
+    pub trained_episodes: Option<u64>,
+    /// Episodes at the best-validation checkpoint, the one tested.
     pub training_episodes: Option<u64>,
     pub wall_minutes: Option<f64>,
     pub best_val_success: Option<f64>,
@@ -121,6 +124,16 @@ pub fn mean_and_spread(values: &[f64]) -> String {
     }
 }
 
+/// "n" when every run has the same count, "min–max" otherwise.
+fn count_range(counts: impl Iterator<Item = u64>) -> String {
+    let counts: Vec<u64> = counts.collect();
+    match (counts.iter().min(), counts.iter().max()) {
+        (Some(lo), Some(hi)) if lo == hi => lo.to_string(),
+        (Some(lo), Some(hi)) => format!("{lo}–{hi}"),
+        _ => "–".into(),
+    }
+}
+
 fn optional<T: std::fmt::Display>(v: Option<T>) -> String {
     v.map(|x| x.to_string()).unwrap_or_else(|| "–".into())
 }
@@ -137,8 +150,8 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
         (2, "Table 2: ablations"),
     ] {
         out += &format!("### {title}\n\n");
-        out += "| system | seeds | parameters | episodes (tested checkpoint) | run wall min | SPL | Success | SPL L≥5 | Success L≥5 | paper SPL | paper Success | paper SPL L≥5 | paper Success L≥5 |\n";
-        out += "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        out += "| system | seeds | parameters | episodes trained | tested checkpoint (episodes) | run wall min | best val Success | SPL | Success | SPL L≥5 | Success L≥5 | paper SPL | paper Success | paper SPL L≥5 | paper Success L≥5 |\n";
+        out += "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
         for row in PAPER_ROWS.iter().filter(|r| r.table == table) {
             let got = by_system.get(row.system).cloned().unwrap_or_default();
             let scripted = matches!(row.system, "random" | "oracle");
@@ -163,19 +176,24 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
                 Some(n) => n.iter().map(|v| format!("{v:.2}")).collect(),
                 None => vec!["–".into(); 4],
             };
-            let episodes = first.and_then(|r| r.training_episodes);
-            let minutes: Vec<f64> = got.iter().filter_map(|r| r.wall_minutes).collect();
+            let spread = |values: Vec<f64>| mean_and_spread(&values);
+            let tested: Vec<String> = got
+                .iter()
+                .filter_map(|r| r.training_episodes.map(|e| e.to_string()))
+                .collect();
             out += &format!(
-                "| {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 row.label,
                 seeds,
                 optional(first.and_then(|r| r.parameters)),
-                optional(episodes),
-                if minutes.is_empty() {
+                count_range(got.iter().filter_map(|r| r.trained_episodes)),
+                if tested.is_empty() {
                     "–".into()
                 } else {
-                    mean_and_spread(&minutes)
+                    tested.join(", ")
                 },
+                spread(got.iter().filter_map(|r| r.wall_minutes).collect()),
+                spread(got.iter().filter_map(|r| r.best_val_success).collect()),
                 ours.join(" | "),
                 paper.join(" | "),
             );
@@ -244,9 +262,10 @@ mod tests {
             seed,
             report: report(success),
             parameters: Some(7),
+            trained_episodes: Some(120),
             training_episodes: Some(100),
             wall_minutes: Some(1.5),
-            best_val_success: None,
+            best_val_success: Some(success + 1.0),
         }
     }
 
@@ -268,10 +287,10 @@ mod tests {
             assert!(md.contains(row.label), "{} missing", row.label);
         }
         // Ours: Success mean 15 over seeds 1 and 2, SPL 7.5; the paper's 46.20 beside it.
-        assert!(md.contains("| Ours (A2C) | 1, 2 | 7 | 100 | 1.50 (1.50–1.50) | 7.50 (5.00–10.00) | 15.00 (10.00–20.00) |"));
+        assert!(md.contains("| Ours (A2C) | 1, 2 | 7 | 120 | 100, 100 | 1.50 (1.50–1.50) | 16.00 (11.00–21.00) | 7.50 (5.00–10.00) | 15.00 (10.00–20.00) |"));
         assert!(md.contains("46.20"));
         assert!(md.contains("| Ours (MHA) | not run |"));
         assert!(md
-            .contains("| Non-adaptive A3C (SAVN's baseline) | 1 | 7 | 100 | 1.50 | 4.00 | 8.00 |"));
+            .contains("| Non-adaptive A3C (SAVN's baseline) | 1 | 7 | 120 | 100 | 1.50 | 9.00 | 4.00 | 8.00 |"));
     }
 }

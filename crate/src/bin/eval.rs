@@ -69,6 +69,10 @@ struct Args {
     /// into DIR (random.json, oracle.json, <system>-s<seed>/test.json) and exit.
     #[arg(long, value_name = "DIR")]
     tables: Option<PathBuf>,
+    /// With --tables: also draw every run's validation Success against training episodes (from
+    /// <system>-s<seed>/run/log.jsonl) into this SVG.
+    #[arg(long, value_name = "SVG", requires = "tables")]
+    curves: Option<PathBuf>,
 }
 
 fn main() {
@@ -184,6 +188,7 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<RunResult>, String> {
                 seed: 0,
                 report: read_report(&p)?,
                 parameters: None,
+                trained_episodes: None,
                 training_episodes: None,
                 wall_minutes: None,
                 best_val_success: None,
@@ -207,9 +212,11 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<RunResult>, String> {
             std::fs::read_to_string(run_dir.join("weights").join(format!("{model}.json")))
                 .ok()
                 .and_then(|t| spatial_nav::artifacts::Manifest::from_json(&t).ok());
-        let minutes = std::fs::read_to_string(run_dir.join("run").join("progress.json"))
+        let progress = std::fs::read_to_string(run_dir.join("run").join("progress.json"))
             .ok()
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+        let minutes = progress
+            .as_ref()
             .and_then(|v| v["elapsed_s"].as_f64())
             .map(|s| s / 60.0);
         runs.push(RunResult {
@@ -217,6 +224,7 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<RunResult>, String> {
             system,
             seed,
             parameters: manifest.as_ref().map(|m| m.parameters),
+            trained_episodes: progress.as_ref().and_then(|v| v["episodes"].as_u64()),
             training_episodes: manifest.as_ref().map(|m| m.training_episodes),
             wall_minutes: minutes,
             best_val_success: manifest.and_then(|m| m.best_val_success),
@@ -227,7 +235,28 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<RunResult>, String> {
 
 fn run(args: Args) -> Result<(), String> {
     if let Some(dir) = &args.tables {
-        print!("{}", tables_markdown(&reproduced_runs(dir)?));
+        let runs = reproduced_runs(dir)?;
+        print!("{}", tables_markdown(&runs));
+        if let Some(out) = &args.curves {
+            let logs: Vec<(String, String)> = runs
+                .iter()
+                .filter_map(|r| {
+                    let log = dir
+                        .join(format!("{}-s{}", r.system, r.seed))
+                        .join("run")
+                        .join("log.jsonl");
+                    Some((
+                        format!("{} s{}", r.system, r.seed),
+                        std::fs::read_to_string(log).ok()?,
+                    ))
+                })
+                .collect();
+            let svg = spatial_nav::plot::validation_curves_svg(
+                "Validation Success (200 episodes) of every run",
+                &logs,
+            );
+            std::fs::write(out, svg).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+        }
         return Ok(());
     }
     if let Some(scene) = &args.render_scene {
