@@ -6,7 +6,14 @@
 #
 #   scripts/reproduce.sh                 # everything not done yet, JOBS runs at a time
 #   SYSTEMS="ours baseline" SEEDS="1 2" scripts/reproduce.sh
-#   EPISODES=40000 MINUTES=45 scripts/reproduce.sh   # a smaller budget
+#   EPISODES=24000 CURRICULUM=0.83 scripts/reproduce.sh   # another budget
+#
+# The budget: 48,000 episodes per run, the curriculum on L over the first 40,000, validation
+# every 6,000 (8 checks), a 90-minute safety cap. That is the schedule of the shipped agents
+# (train's defaults: curriculum over half of 80,000, stopped by its 70-minute cap at ~49k, last
+# validated at 48k), so their runs are this grid's seed 1. A smaller budget does not learn: at
+# 12,000 episodes (curriculum over 6,000) ours collapsed to an early Done in both seeds
+# (best validation 5.5; logs docs/results/runs/ours-12k-s*-collapsed.jsonl).
 #
 # Every run lives in runs/reproduce/<system>-s<seed>/ (checkpoints, log, curve, weights,
 # test.json). A finished run (test.json present) is skipped; a run cut off resumes from its last
@@ -16,23 +23,28 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-EPISODES=${EPISODES:-80000}
-MINUTES=${MINUTES:-70}   # train's default
+EPISODES=${EPISODES:-48000}
+CURRICULUM=${CURRICULUM:-0.8333333333333334}   # x 48,000 = the first 40,000 episodes
+VAL_EVERY=${VAL_EVERY:-500}                    # updates of 12 episodes: every 6,000
+MINUTES=${MINUTES:-90}
 JOBS=${JOBS:-2}
 ROOT=${ROOT:-runs/reproduce}
 # The paper's rows: seeds 1 and 2 for ours and the baseline, seed 1 for the ablations and for
 # ours-a3c (ours trained by 2 asynchronous workers of 6 episodes each; it uses both cores, so it
 # runs alone, after the others).
-SYSTEMS=${SYSTEMS:-"ours baseline mha no-target no-action no-memory beta1 concat ours-a3c"}
+SYSTEMS=${SYSTEMS:-"ours baseline no-target no-action no-memory beta1 mha concat ours-a3c"}
 SEEDS=${SEEDS:-"1 2"}
 ABLATION_SEEDS=${ABLATION_SEEDS:-"1"}
 
 test -s web/weights/encoder.bpk || { echo "web/weights/encoder.bpk is missing: run 'cargo run --release --bin train -- --stage encoder' first" >&2; exit 1; }
 cargo build --release --quiet --bin train --bin eval
-mkdir -p "$ROOT"
+mkdir -p "$ROOT/bin"
+# Runs use a copy of the binaries, so a rebuild while they train cannot change later runs.
+cp target/release/train target/release/eval "$ROOT/bin/"
+train_bin=$ROOT/bin/train eval_bin=$ROOT/bin/eval
 
-cargo run --release --quiet --bin eval -- --agent random --split test --json "$ROOT/random.json" >/dev/null
-cargo run --release --quiet --bin eval -- --agent oracle --split test --json "$ROOT/oracle.json" >/dev/null
+"$eval_bin" --agent random --split test --json "$ROOT/random.json" >/dev/null
+"$eval_bin" --agent oracle --split test --json "$ROOT/oracle.json" >/dev/null
 
 one_run() {  # system seed
   local system=$1 seed=$2 dir="$ROOT/$1-s$2" model=$1 extra=() threads=1
@@ -43,10 +55,11 @@ one_run() {  # system seed
   local resume=()
   [ -s "$dir/run/checkpoint.bpk" ] && resume=(--resume)
   echo "$system seed $seed: training (log $dir/train.log)"
-  RAYON_NUM_THREADS=$threads target/release/train --stage policy --model "$model" --seed "$seed" \
-    --episodes "$EPISODES" --max-minutes "$MINUTES" --out "$dir/weights" --run-dir "$dir/run" \
+  RAYON_NUM_THREADS=$threads "$train_bin" --stage policy --model "$model" --seed "$seed" \
+    --episodes "$EPISODES" --curriculum "$CURRICULUM" --val-every "$VAL_EVERY" \
+    --max-minutes "$MINUTES" --out "$dir/weights" --run-dir "$dir/run" \
     "${extra[@]}" "${resume[@]}" >>"$dir/train.log" 2>&1
-  target/release/eval --agent model --model "$model" --weights "$dir/weights/$model.json" \
+  "$eval_bin" --agent model --model "$model" --weights "$dir/weights/$model.json" \
     --split test --json "$dir/test.json.tmp" >"$dir/test.md"
   mv "$dir/test.json.tmp" "$dir/test.json"
   echo "$system seed $seed: $(grep -m1 -i 'overall' "$dir/test.md" || true)"
@@ -70,13 +83,13 @@ case " $SYSTEMS " in
   *" ours-a3c "*) for seed in $ABLATION_SEEDS; do one_run ours-a3c "$seed" || echo "ours-a3c seed $seed failed" >&2; done ;;
 esac
 
-target/release/eval --tables "$ROOT" | tee "$ROOT/tables.md"
+"$eval_bin" --tables "$ROOT" --curves "$ROOT/validation_curves.svg" | tee "$ROOT/tables.md"
 
 # The small files of every finished run, in the same layout (so `eval --tables` reads them
 # too), for docs/RESULTS.md: reports, manifests, progress, logs and curves. Weights stay in runs/.
 PUBLISH=${PUBLISH:-docs/results/reproduce}
 mkdir -p "$PUBLISH"
-cp "$ROOT/random.json" "$ROOT/oracle.json" "$ROOT/tables.md" "$PUBLISH/"
+cp "$ROOT/random.json" "$ROOT/oracle.json" "$ROOT/tables.md" "$ROOT/validation_curves.svg" "$PUBLISH/"
 for dir in "$ROOT"/*/; do
   name=$(basename "$dir")
   [ -s "$dir/test.json" ] || continue
