@@ -7,6 +7,7 @@
 #   scripts/reproduce.sh                 # everything not done yet, JOBS runs at a time
 #   SYSTEMS="ours baseline" SEEDS="1 2" scripts/reproduce.sh
 #   EPISODES=24000 CURRICULUM=0.83 scripts/reproduce.sh   # another budget
+#   TABLES_ONLY=1 scripts/reproduce.sh   # tables, curves and published files of the finished runs
 #
 # The budget: 48,000 episodes per run, the curriculum on L over the first 40,000, validation
 # every 6,000 (8 checks), a 90-minute safety cap. That is the schedule of the shipped agents
@@ -39,12 +40,14 @@ ABLATION_SEEDS=${ABLATION_SEEDS:-"1"}
 test -s web/weights/encoder.bpk || { echo "web/weights/encoder.bpk is missing: run 'cargo run --release --bin train -- --stage encoder' first" >&2; exit 1; }
 cargo build --release --quiet --bin train --bin eval
 mkdir -p "$ROOT/bin"
-# Runs use a copy of the binaries, so a rebuild while they train cannot change later runs.
-cp target/release/train target/release/eval "$ROOT/bin/"
+# Runs use a copy of the binaries, so a rebuild while they train cannot change later runs
+# (copied then renamed: a running binary cannot be overwritten in place).
+for b in train eval; do cp "target/release/$b" "$ROOT/bin/$b.new" && mv "$ROOT/bin/$b.new" "$ROOT/bin/$b"; done
 train_bin=$ROOT/bin/train eval_bin=$ROOT/bin/eval
 
-"$eval_bin" --agent random --split test --json "$ROOT/random.json" >/dev/null
-"$eval_bin" --agent oracle --split test --json "$ROOT/oracle.json" >/dev/null
+for scripted in random oracle; do
+  [ -s "$ROOT/$scripted.json" ] || "$eval_bin" --agent $scripted --split test --json "$ROOT/$scripted.json" >/dev/null
+done
 
 one_run() {  # system seed
   local system=$1 seed=$2 dir="$ROOT/$1-s$2" model=$1 extra=() threads=1
@@ -66,6 +69,7 @@ one_run() {  # system seed
 }
 
 runs=()
+[ "${TABLES_ONLY:-0}" = 1 ] && SYSTEMS=""
 for system in $SYSTEMS; do
   [ "$system" = ours-a3c ] && continue
   case $system in ours|baseline) seeds=$SEEDS ;; *) seeds=$ABLATION_SEEDS ;; esac
