@@ -10,17 +10,19 @@
 #   TABLES_ONLY=1 scripts/reproduce.sh   # tables, curves and published files of the finished runs
 #
 # The budget: 48,000 episodes per run, the curriculum on L over the first 40,000, validation
-# every 6,000 (8 checks), a 90-minute safety cap. That is the schedule of the shipped agents
+# every 6,000 (8 checks), a cap of 90 minutes per call (concat, with 3x ours' LSTM input,
+# needs two calls). That is the schedule of the shipped agents
 # (train's defaults: curriculum over half of 80,000, stopped by its 70-minute cap at ~49k, last
 # validated at 48k), so their runs are this grid's seed 1. A smaller budget does not learn: at
 # 12,000 episodes (curriculum over 6,000) ours collapsed to an early Done in both seeds
 # (best validation 5.5; logs docs/results/runs/ours-12k-s*-collapsed.jsonl).
 #
 # Every run lives in runs/reproduce/<system>-s<seed>/ (checkpoints, log, curve, weights,
-# test.json). A finished run (test.json present) is skipped; a run cut off resumes from its last
-# checkpoint. The encoder is web/weights/encoder.*, shared by all systems (frozen, as the paper's
-# ResNet18). Random and Oracle need no training. JOBS=2 runs two trainings at once, one core
-# each (flex is as fast on one thread as on two at these shapes: docs/TRAINING.md).
+# test.json). A finished run (test.json present) is skipped; a run cut off, or stopped by the
+# cap before its budget, resumes from its last checkpoint. The encoder is web/weights/encoder.*,
+# shared by all systems (frozen, as the paper's ResNet18). Random and Oracle need no training.
+# JOBS=2 runs two trainings at once, one core each (flex is as fast on one thread as on two at
+# these shapes: docs/TRAINING.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -62,6 +64,14 @@ one_run() {  # system seed
     --episodes "$EPISODES" --curriculum "$CURRICULUM" --val-every "$VAL_EVERY" \
     --max-minutes "$MINUTES" --out "$dir/weights" --run-dir "$dir/run" \
     "${extra[@]}" "${resume[@]}" >>"$dir/train.log" 2>&1
+  # A run the time cap stopped short of the budget is not tested yet: the next call resumes it
+  # (concat, with 3x ours' LSTM input, needs about two 90-minute legs for 48,000 episodes).
+  local trained
+  trained=$(grep -o '"episodes": *[0-9]*' "$dir/run/progress.json" | grep -o '[0-9]*$' || echo 0)
+  if [ "$trained" -lt "$EPISODES" ]; then
+    echo "$system seed $seed: stopped by the $MINUTES-minute cap at $trained of $EPISODES episodes; run scripts/reproduce.sh again to resume it"
+    return 0
+  fi
   "$eval_bin" --agent model --model "$model" --weights "$dir/weights/$model.json" \
     --split test --json "$dir/test.json.tmp" >"$dir/test.md"
   mv "$dir/test.json.tmp" "$dir/test.json"

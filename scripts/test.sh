@@ -8,7 +8,15 @@ cd "$(dirname "$0")/.."
 # Reports and fixtures go under target/ (which CARGO_TARGET_DIR may have moved elsewhere).
 mkdir -p target
 
-step() { printf '\n==> %s\n' "$*"; }
+# Each step's wall time, summed up at the end (CI's budget is 45 minutes).
+timings=() current="" started=$SECONDS
+step() {
+  [ -n "$current" ] && timings+=("$(printf '%6ds  %s' $((SECONDS - started)) "$current")")
+  current=$* started=$SECONDS
+  printf '\n==> %s\n' "$*"
+}
+# Jobs started in the background (the browser's install, the browser test) end with the script.
+trap 'jobs -p | xargs -r kill 2>/dev/null || true' EXIT
 
 step "toolchain"
 if command -v rustup >/dev/null 2>&1; then
@@ -17,6 +25,16 @@ if command -v rustup >/dev/null 2>&1; then
   rustup component list --installed | grep -q clippy || rustup component add clippy
 fi
 command -v node >/dev/null 2>&1 || { echo "node (>= 18) is required for the wasm tests" >&2; exit 1; }
+# Chromium and playwright-core install (network and disk) while the builds below use the cores.
+install_browser() {
+  if ! command -v chromium >/dev/null 2>&1; then
+    if [ "$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+    else sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; fi
+  fi
+  (cd tests && npm install --no-audit --no-fund --silent)
+}
+install_browser > target/browser-install.log 2>&1 &
+browser_install=$!
 
 step "rustfmt"
 cargo fmt --all -- --check
@@ -54,6 +72,8 @@ rm -rf "$smoke" && mkdir -p "$smoke/weights"
 cp web/weights/encoder.json web/weights/encoder.bpk "$smoke/weights/"
 train() { cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2 --val-episodes 8 \
   --out "$smoke/weights" --run-dir "$smoke/run" "$@"; }
+# A fresh run replaces the log a dead run left in its folder (a resumed one continues it).
+mkdir -p "$smoke/run" && echo '{"stale": "line of a dead run"}' > "$smoke/run/log.jsonl"
 train --episodes 24
 test -s "$smoke/run/curve.svg" && test -s "$smoke/weights/ours.bpk" && test "$(wc -l < "$smoke/run/log.jsonl")" -eq 2
 # A resumed run continues from the checkpoint instead of starting over.
@@ -95,23 +115,29 @@ node tests/wasm_render.mjs "${CARGO_TARGET_DIR:-target}"/wasm32-unknown-unknown/
 step "page: wasm package (wasm-pack, +simd128)"
 scripts/build_web.sh
 
-step "page API under Node: wasm chooses the native actions, the wasm evaluator gives the native report"
+# Under Node: the page's API takes the native actions and its evaluator gives the native report.
+# In Chromium: episode, attention, map, side by side, human keys, evaluator, missing weights.
+step "page API under Node and the page in Chromium, side by side"
 fixture=target/web-fixture
 mkdir -p "$fixture"
 cargo run --release --quiet --bin eval -- --agent model --weights web/weights/ours.json --split test \
   --trace "$fixture/ours_test_trace.jsonl" --json "$fixture/ours_test.json" >/dev/null
 # What `wasm-pack test --node` does, with the features and one test target named (wasm-pack
 # drops both when it builds): the wasm32 test binary run by wasm-bindgen-test-runner in Node.
-SPATIAL_NAV_TRACE="$PWD/$fixture/ours_test_trace.jsonl" SPATIAL_NAV_REPORT="$PWD/$fixture/ours_test.json" \
-WASM_BINDGEN_TEST_TIMEOUT=3000 CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
-  cargo test --release --target wasm32-unknown-unknown --no-default-features --features web --test web_node
-
-step "page in Chromium: episode, attention, map, side by side, human keys, evaluator, missing weights"
-if ! command -v chromium >/dev/null 2>&1; then
-  if [ "$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
-  else sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; fi
-fi
-(cd tests && npm install --no-audit --no-fund --silent)
-CHROMIUM="$(command -v chromium)" node tests/browser.mjs target/browser
+node_test() {
+  SPATIAL_NAV_TRACE="$PWD/$fixture/ours_test_trace.jsonl" SPATIAL_NAV_REPORT="$PWD/$fixture/ours_test.json" \
+  WASM_BINDGEN_TEST_TIMEOUT=3000 CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
+    cargo test --release --target wasm32-unknown-unknown --no-default-features --features web --test web_node "$@"
+}
+node_test --no-run
+wait "$browser_install" || { cat target/browser-install.log; echo "installing chromium / playwright-core failed" >&2; exit 1; }
+# Each test uses one core: the browser runs while Node plays the 1000 test episodes.
+CHROMIUM="$(command -v chromium)" node tests/browser.mjs target/browser > target/browser.log 2>&1 &
+browser=$!
+node_test
+browser_ok=0; wait "$browser" || browser_ok=$?
+echo "--- page in Chromium (tests/browser.mjs):"; cat target/browser.log
+[ "$browser_ok" = 0 ] || { echo "the browser test failed" >&2; exit 1; }
 
 step "all tests passed"
+printf '%s\n' "wall time per step:" "${timings[@]}" "$(printf '%6ds  total' "$SECONDS")"

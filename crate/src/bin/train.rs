@@ -528,9 +528,11 @@ fn train_policy(
     let mut policy = Policy::new(config.clone(), args.seed, &ad);
     let mut progress = Progress::default();
     let mut optim = savn_adam();
+    let mut resumed = false;
     if args.resume {
         match read_artifact(&run_dir, "checkpoint")? {
             Some((m, bytes)) => {
+                resumed = true;
                 policy = load_policy(&m, &bytes, Some(kind), words.id(), &ad)?;
                 let text = std::fs::read_to_string(run_dir.join("progress.json"))
                     .map_err(|e| format!("checkpoint without progress.json: {e}"))?;
@@ -559,9 +561,12 @@ fn train_policy(
     let mut cache = FeatureCache::new(encoder.clone(), device.clone());
     let val_eps = validation_subset(args.val_episodes);
     let log_path = run_dir.join("log.jsonl");
+    // A resumed run continues its log; a fresh one replaces whatever a dead run left there.
     let mut log = std::fs::OpenOptions::new()
         .create(true)
-        .append(true)
+        .append(resumed)
+        .write(true)
+        .truncate(!resumed)
         .open(&log_path)
         .map_err(|e| format!("cannot open {}: {e}", log_path.display()))?;
     let total_updates = args.episodes.div_ceil(args.envs as u64);
