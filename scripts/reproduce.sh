@@ -51,6 +51,10 @@ for scripted in random oracle; do
   [ -s "$ROOT/$scripted.json" ] || "$eval_bin" --agent $scripted --split test --json "$ROOT/$scripted.json" >/dev/null
 done
 
+trained_episodes() {  # run-dir: the episodes its last checkpoint has trained (0 if none)
+  grep -o '"episodes": *[0-9]*' "$1/progress.json" 2>/dev/null | grep -o '[0-9]*$' || echo 0
+}
+
 one_run() {  # system seed
   local system=$1 seed=$2 dir="$ROOT/$1-s$2" model=$1 extra=() threads=1
   if [ "$system" = ours-a3c ]; then model=ours; extra=(--workers 2 --envs 6); threads=2; fi
@@ -67,7 +71,7 @@ one_run() {  # system seed
   # A run the time cap stopped short of the budget is not tested yet: the next call resumes it
   # (concat, with 3x ours' LSTM input, needs about two 90-minute legs for 48,000 episodes).
   local trained
-  trained=$(grep -o '"episodes": *[0-9]*' "$dir/run/progress.json" | grep -o '[0-9]*$' || echo 0)
+  trained=$(trained_episodes "$dir/run")
   if [ "$trained" -lt "$EPISODES" ]; then
     echo "$system seed $seed: stopped by the $MINUTES-minute cap at $trained of $EPISODES episodes; run scripts/reproduce.sh again to resume it"
     return 0
@@ -77,6 +81,15 @@ one_run() {  # system seed
   mv "$dir/test.json.tmp" "$dir/test.json"
   echo "$system seed $seed: $(grep -m1 -i 'overall' "$dir/test.md" || true)"
 }
+
+# A run tested before its budget was reached (an older script tested what the cap had stopped)
+# is not a row: it resumes.
+for dir in "$ROOT"/*/; do
+  if [ -s "$dir/test.json" ] && [ "$(trained_episodes "$dir/run")" -lt "$EPISODES" ]; then
+    echo "$(basename "$dir"): tested at $(trained_episodes "$dir/run") of $EPISODES episodes; dropped, to resume"
+    rm -f "$dir/test.json" "$dir/test.md"
+  fi
+done
 
 runs=()
 [ "${TABLES_ONLY:-0}" = 1 ] && SYSTEMS=""
