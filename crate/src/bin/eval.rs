@@ -172,8 +172,9 @@ fn load_model(
 }
 
 /// The runs under a `scripts/reproduce.sh` folder: Random and Oracle reports, and each
-/// `<system>-s<seed>/` with its test report, weights manifest and training progress.
-fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<RunResult>, String> {
+/// `<system>-s<seed>/` with its test report, weights manifest and training progress, paired
+/// with that folder (none for Random and Oracle).
+fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<(RunResult, Option<PathBuf>)>, String> {
     let read_report = |p: &std::path::Path| -> Result<Report, String> {
         let text =
             std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
@@ -183,7 +184,7 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<RunResult>, String> {
     for scripted in ["random", "oracle"] {
         let p = dir.join(format!("{scripted}.json"));
         if p.exists() {
-            runs.push(RunResult {
+            let run = RunResult {
                 system: scripted.into(),
                 seed: 0,
                 report: read_report(&p)?,
@@ -192,7 +193,8 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<RunResult>, String> {
                 training_episodes: None,
                 wall_minutes: None,
                 best_val_success: None,
-            });
+            };
+            runs.push((run, None));
         }
     }
     let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
@@ -219,7 +221,7 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<RunResult>, String> {
             .as_ref()
             .and_then(|v| v["elapsed_s"].as_f64())
             .map(|s| s / 60.0);
-        runs.push(RunResult {
+        let run = RunResult {
             report: read_report(&run_dir.join("test.json"))?,
             system,
             seed,
@@ -228,23 +230,23 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<RunResult>, String> {
             training_episodes: manifest.as_ref().map(|m| m.training_episodes),
             wall_minutes: minutes,
             best_val_success: manifest.and_then(|m| m.best_val_success),
-        });
+        };
+        runs.push((run, Some(run_dir)));
     }
     Ok(runs)
 }
 
 fn run(args: Args) -> Result<(), String> {
     if let Some(dir) = &args.tables {
-        let runs = reproduced_runs(dir)?;
+        let (runs, run_dirs): (Vec<RunResult>, Vec<Option<PathBuf>>) =
+            reproduced_runs(dir)?.into_iter().unzip();
         print!("{}", tables_markdown(&runs));
         if let Some(out) = &args.curves {
             let logs: Vec<(String, String)> = runs
                 .iter()
-                .filter_map(|r| {
-                    let log = dir
-                        .join(format!("{}-s{}", r.system, r.seed))
-                        .join("run")
-                        .join("log.jsonl");
+                .zip(&run_dirs)
+                .filter_map(|(r, run_dir)| {
+                    let log = run_dir.as_ref()?.join("run").join("log.jsonl");
                     Some((
                         format!("{} s{}", r.system, r.seed),
                         std::fs::read_to_string(log).ok()?,
