@@ -10,8 +10,8 @@
 #   TABLES_ONLY=1 scripts/reproduce.sh   # tables, curves and published files of the finished runs
 #
 # The budget: 48,000 episodes per run, the curriculum on L over the first 40,000, validation
-# every 6,000 (8 checks), a cap of 90 minutes per call (concat, with 3x ours' LSTM input,
-# needs two calls). That is the schedule of the shipped agents
+# every 6,000 (8 checks), a cap of 90 minutes per call (concat, 2.4x slower than ours with 3x
+# its LSTM input, needs two or three calls). That is the schedule of the shipped agents
 # (train's defaults: curriculum over half of 80,000, stopped by its 70-minute cap at ~49k, last
 # validated at 48k), so their runs are this grid's seed 1. A smaller budget does not learn: at
 # 12,000 episodes (curriculum over 6,000) ours collapsed to an early Done in both seeds
@@ -68,8 +68,7 @@ one_run() {  # system seed
     --episodes "$EPISODES" --curriculum "$CURRICULUM" --val-every "$VAL_EVERY" \
     --max-minutes "$MINUTES" --out "$dir/weights" --run-dir "$dir/run" \
     "${extra[@]}" "${resume[@]}" >>"$dir/train.log" 2>&1
-  # A run the time cap stopped short of the budget is not tested yet: the next call resumes it
-  # (concat, with 3x ours' LSTM input, needs about two 90-minute legs for 48,000 episodes).
+  # A run the time cap stopped short of the budget is not tested yet: the next call resumes it.
   local trained
   trained=$(trained_episodes "$dir/run")
   if [ "$trained" -lt "$EPISODES" ]; then
