@@ -498,6 +498,32 @@ fn pretrain_encoder(
     Ok((frozen, acc, mae))
 }
 
+/// Keeps the lines of a resumed run's log up to its checkpoint's update. A run killed between
+/// checkpoints logged updates that the resumed run trains again; kept, they would appear twice.
+/// Rewritten atomically (temp file + rename), like the checkpoints.
+fn trim_log_to_checkpoint(log_path: &Path, updates: u64) -> Result<(), String> {
+    let Ok(text) = std::fs::read_to_string(log_path) else {
+        return Ok(()); // no log yet: nothing to trim
+    };
+    let kept: String = text
+        .lines()
+        .filter(|line| {
+            serde_json::from_str::<serde_json::Value>(line)
+                .ok()
+                .and_then(|v| v.get("update")?.as_u64())
+                .is_some_and(|u| u <= updates)
+        })
+        .flat_map(|line| [line, "\n"])
+        .collect();
+    if kept.len() == text.len() {
+        return Ok(());
+    }
+    let tmp = log_path.with_extension("jsonl.tmp");
+    std::fs::write(&tmp, kept)
+        .and_then(|()| std::fs::rename(&tmp, log_path))
+        .map_err(|e| format!("cannot trim {}: {e}", log_path.display()))
+}
+
 fn validation_subset(n: usize) -> Vec<Episode> {
     let set = fixed_set(Split::Val).expect("committed validation set");
     // Every k-th episode keeps all four room types and all scenes in the subset.
@@ -561,6 +587,9 @@ fn train_policy(
     let mut cache = FeatureCache::new(encoder.clone(), device.clone());
     let val_eps = validation_subset(args.val_episodes);
     let log_path = run_dir.join("log.jsonl");
+    if resumed {
+        trim_log_to_checkpoint(&log_path, progress.updates)?;
+    }
     // A resumed run continues its log; a fresh one replaces whatever a dead run left there.
     let mut log = std::fs::OpenOptions::new()
         .create(true)
@@ -792,4 +821,26 @@ fn train_policy(
         args.out.join(format!("{}.bpk", kind.name())).display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_resumed_log_drops_the_updates_after_its_checkpoint() {
+        let dir = std::env::temp_dir().join(format!("trim-log-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let log = dir.join("log.jsonl");
+        let lines: Vec<String> = (1..=5).map(|u| format!("{{\"update\":{u}}}")).collect();
+        std::fs::write(&log, lines.join("\n") + "\n{\"stale\": true}\n").unwrap();
+        trim_log_to_checkpoint(&log, 3).unwrap();
+        let kept = std::fs::read_to_string(&log).unwrap();
+        assert_eq!(kept, lines[..3].join("\n") + "\n");
+        // A log already at its checkpoint is left as it is; a missing one is not an error.
+        trim_log_to_checkpoint(&log, 3).unwrap();
+        assert_eq!(std::fs::read_to_string(&log).unwrap(), kept);
+        std::fs::remove_dir_all(&dir).unwrap();
+        trim_log_to_checkpoint(&log, 3).unwrap();
+    }
 }
