@@ -1,17 +1,9 @@
 #!/usr/bin/env bash
 # Builds the page's wasm package into pkg/ (wasm-pack, --target web, +simd128 from
-# .cargo/config.toml). Installs what is missing: the wasm32 target, wasm-pack, and the
-# wasm-bindgen-cli whose version equals Cargo.lock's (wasm-pack uses it only then).
+# .cargo/config.toml), installing the wasm tools first if they are missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-rustup target list --installed | grep -q wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
-want=$(awk '/^name = "wasm-bindgen"$/ { getline; gsub(/[^0-9.]/, "", $0); print; exit }' Cargo.lock)
-have=$(wasm-bindgen --version 2>/dev/null | awk '{ print $2 }' || true)
-if [ "$have" != "$want" ]; then
-  echo "installing wasm-bindgen-cli $want (found '${have:-none}')"
-  cargo install wasm-bindgen-cli --version "$want"
-fi
-command -v wasm-pack >/dev/null 2>&1 || cargo install wasm-pack
+scripts/wasm_tools.sh
 wasm-pack build crate --release --target web --out-dir ../pkg --no-typescript -- --features web
 ls -l pkg/spatial_nav_bg.wasm

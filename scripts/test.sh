@@ -44,6 +44,30 @@ cargo clippy --release --all-targets -- -D warnings
 # The page API (web.rs) exists only for wasm32.
 cargo clippy --release --target wasm32-unknown-unknown --no-default-features --features web --lib -- -D warnings
 
+# The page's API under Node (the wasm32 test binary, crate/tests/web_node.rs): it takes the native
+# actions on 50 test episodes, refuses bad input, and its evaluator gives the native report on all
+# 1000. It is CI's longest test (~17 minutes on one core), so it starts as early as it can and runs
+# in the background on one core while the steps after it use the other.
+step "page API under Node: native fixture, wasm test build, started in the background"
+scripts/wasm_tools.sh
+fixture=target/web-fixture
+mkdir -p "$fixture"
+cargo run --release --quiet --bin eval -- --agent model --weights web/weights/ours.json --split test \
+  --trace "$fixture/ours_test_trace.jsonl" --json "$fixture/ours_test.json" >/dev/null
+# What `wasm-pack test --node` builds, with the features and one test target named (wasm-pack drops
+# both): the fixture is compiled in (include_str!). The binary then runs under
+# wasm-bindgen-test-runner directly, so that no cargo holds the target folder's lock meanwhile.
+node_test_wasm=$(SPATIAL_NAV_TRACE="$PWD/$fixture/ours_test_trace.jsonl" SPATIAL_NAV_REPORT="$PWD/$fixture/ours_test.json" \
+  cargo test --release --target wasm32-unknown-unknown --no-default-features --features web --test web_node \
+    --no-run --message-format=json |
+  node -e 'let out = ""; process.stdin.on("data", d => out += d).on("end", () => {
+    const exe = out.split("\n").filter(Boolean).map(JSON.parse)
+      .find(m => m.reason === "compiler-artifact" && m.target.name === "web_node" && m.executable);
+    if (!exe) process.exit(1); console.log(exe.executable); })')
+test -s "$node_test_wasm" || { echo "no web_node test binary was built" >&2; exit 1; }
+WASM_BINDGEN_TEST_TIMEOUT=3000 wasm-bindgen-test-runner "$node_test_wasm" > target/node_test.log 2>&1 &
+node_test=$!
+
 step "cargo test (release)"
 cargo test --release
 
@@ -76,10 +100,12 @@ train() { cargo run --release --quiet --bin train -- --stage policy --scenes-per
 mkdir -p "$smoke/run" && echo '{"stale": "line of a dead run"}' > "$smoke/run/log.jsonl"
 train --episodes 24
 test -s "$smoke/run/curve.svg" && test -s "$smoke/weights/ours.bpk" && test "$(wc -l < "$smoke/run/log.jsonl")" -eq 2
-# A resumed run continues from the checkpoint instead of starting over.
+# A resumed run continues from the checkpoint instead of starting over, and drops what a killed
+# run logged after its last checkpoint (here a line for update 3 of a checkpoint at update 2).
+echo '{"update": 3, "stale": "logged after the checkpoint"}' >> "$smoke/run/log.jsonl"
 resumed=$(train --episodes 48 --resume 2>&1)
 echo "$resumed" | grep -q "resuming at update 2" || { echo "resume did not continue: $resumed" >&2; exit 1; }
-test "$(wc -l < "$smoke/run/log.jsonl")" -eq 4
+test "$(wc -l < "$smoke/run/log.jsonl")" -eq 4 && ! grep -q stale "$smoke/run/log.jsonl"
 # A3C: two asynchronous workers of 2 episodes each; 24 episodes are 12 updates, validated every
 # 2 x 2 x 2 = 8 episodes.
 mkdir -p "$smoke/a3c-weights" && cp web/weights/encoder.json web/weights/encoder.bpk "$smoke/a3c-weights/"
@@ -115,29 +141,15 @@ node tests/wasm_render.mjs "${CARGO_TARGET_DIR:-target}"/wasm32-unknown-unknown/
 step "page: wasm package (wasm-pack, +simd128)"
 scripts/build_web.sh
 
-# Under Node: the page's API takes the native actions and its evaluator gives the native report.
 # In Chromium: episode, attention, map, side by side, human keys, evaluator, missing weights.
-step "page API under Node and the page in Chromium, side by side"
-fixture=target/web-fixture
-mkdir -p "$fixture"
-cargo run --release --quiet --bin eval -- --agent model --weights web/weights/ours.json --split test \
-  --trace "$fixture/ours_test_trace.jsonl" --json "$fixture/ours_test.json" >/dev/null
-# What `wasm-pack test --node` does, with the features and one test target named (wasm-pack
-# drops both when it builds): the wasm32 test binary run by wasm-bindgen-test-runner in Node.
-node_test() {
-  SPATIAL_NAV_TRACE="$PWD/$fixture/ours_test_trace.jsonl" SPATIAL_NAV_REPORT="$PWD/$fixture/ours_test.json" \
-  WASM_BINDGEN_TEST_TIMEOUT=3000 CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER=wasm-bindgen-test-runner \
-    cargo test --release --target wasm32-unknown-unknown --no-default-features --features web --test web_node "$@"
-}
-node_test --no-run
+step "page in Chromium (tests/browser.mjs)"
 wait "$browser_install" || { cat target/browser-install.log; echo "installing chromium / playwright-core failed" >&2; exit 1; }
-# Each test uses one core: the browser runs while Node plays the 1000 test episodes.
-CHROMIUM="$(command -v chromium)" node tests/browser.mjs target/browser > target/browser.log 2>&1 &
-browser=$!
-node_test
-browser_ok=0; wait "$browser" || browser_ok=$?
-echo "--- page in Chromium (tests/browser.mjs):"; cat target/browser.log
-[ "$browser_ok" = 0 ] || { echo "the browser test failed" >&2; exit 1; }
+CHROMIUM="$(command -v chromium)" node tests/browser.mjs target/browser
+
+step "page API under Node (started before cargo test): waiting for it to finish"
+node_ok=0; wait "$node_test" || node_ok=$?
+cat target/node_test.log
+[ "$node_ok" = 0 ] || { echo "the wasm test under Node failed" >&2; exit 1; }
 
 step "all tests passed"
 printf '%s\n' "wall time per step:" "${timings[@]}" "$(printf '%6ds  total' "$SECONDS")"
