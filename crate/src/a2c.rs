@@ -60,6 +60,11 @@ pub struct UpdateStats {
 /// One synchronous A2C update: `n_envs` training episodes (capped at 30 steps) run in lockstep
 /// through the autodiff policy, then one gradient step on the summed SAVN loss (averaged over
 /// environments). Returns the loss tensor for the caller's optimizer and the statistics.
+///
+/// Each step runs the policy on the episodes still going only: an episode that has chosen Done
+/// leaves the batch (its recurrent rows are dropped), so an update costs its live env steps,
+/// not 12 × its longest episode (early in training episodes average 5–6 steps while the longest
+/// of 12 runs 20–30). BPTT still runs through each whole episode (SPEC §5).
 pub fn a2c_loss(
     policy: &Policy,
     cache: &mut FeatureCache,
@@ -72,54 +77,60 @@ pub fn a2c_loss(
     let mut tape = InputTape::default();
     let tasks: Vec<(Arc<World>, Episode)> = (0..n_envs).map(|_| sampler.sample()).collect();
     let targets: Vec<ObjectClass> = tasks.iter().map(|(_, e)| e.target).collect();
-    let word = word_batch(words, &targets, device);
     let mut states: Vec<StateId> = tasks
         .iter()
         .map(|(w, e)| w.state(e.start).expect("start is a state"))
         .collect();
-    let mut alive = vec![true; n_envs];
     let mut success = vec![false; n_envs];
     let mut terminal = vec![false; n_envs];
-    let mut recurrent = Recurrent::zeros(n_envs, device);
     let cap = step_cap(tasks[0].0.scene.id.room, true) as usize;
+    // The episodes in the batch at this step, in batch-row order.
+    let mut live: Vec<usize> = (0..n_envs).collect();
+    let mut recurrent = Recurrent::zeros(n_envs, device);
+    // The episodes cut by the cap, and their recurrent state after the last step.
+    let mut capped: Option<(Vec<usize>, Recurrent)> = None;
     let mut log_probs: Vec<Tensor<1>> = Vec::new();
     let mut entropies: Vec<Tensor<1>> = Vec::new();
     let mut values: Vec<Tensor<1>> = Vec::new();
+    // (episode, step) of each entry of the concatenated per-step vectors.
+    let mut order: Vec<(usize, usize)> = Vec::new();
     let mut rewards: Vec<Vec<f32>> = vec![Vec::new(); n_envs];
     let mut value_data: Vec<Vec<f32>> = vec![Vec::new(); n_envs];
-    let mut masks: Vec<Vec<f32>> = Vec::new();
-    let mut steps = 0;
-    for _t in 0..cap {
-        if !alive.iter().any(|&a| a) {
+    for t in 0..cap {
+        if live.is_empty() {
             break;
         }
-        let feats = features_at(cache, &tasks, &states, device);
-        let out = policy.step_taped(feats, word.clone(), &recurrent, Some(rng), Some(&mut tape));
+        let b = live.len();
+        let live_tasks: Vec<(Arc<World>, Episode)> =
+            live.iter().map(|&e| tasks[e].clone()).collect();
+        let live_states: Vec<StateId> = live.iter().map(|&e| states[e]).collect();
+        let live_targets: Vec<ObjectClass> = live.iter().map(|&e| targets[e]).collect();
+        let feats = features_at(cache, &live_tasks, &live_states, device);
+        let word = word_batch(words, &live_targets, device);
+        let out = policy.step_taped(feats, word, &recurrent, Some(rng), Some(&mut tape));
         let logp = log_softmax(out.logits.clone(), 1);
         let probs = softmax(out.logits, 1);
-        let entropy = -(probs.clone() * logp.clone()).sum_dim(1).reshape([n_envs]);
+        let entropy = -(probs.clone() * logp.clone()).sum_dim(1).reshape([b]);
         let probs_v = to_vec(probs);
         let value_v = to_vec(out.value.clone());
-        let mut chosen = vec![0i64; n_envs];
-        let mut mask = vec![0.0f32; n_envs];
-        for e in 0..n_envs {
-            if !alive[e] {
-                continue;
-            }
-            mask[e] = 1.0;
-            steps += 1;
-            let a = sample_action(&probs_v[e * Action::COUNT..(e + 1) * Action::COUNT], rng);
-            chosen[e] = a as i64;
+        let mut chosen = vec![0i64; b];
+        let mut continuing = Vec::with_capacity(b);
+        for (row, &e) in live.iter().enumerate() {
+            order.push((e, t));
+            let a = sample_action(
+                &probs_v[row * Action::COUNT..(row + 1) * Action::COUNT],
+                rng,
+            );
+            chosen[row] = a as i64;
             let action = Action::ALL[a];
             let w = &tasks[e].0;
             let ok = if action == Action::Done {
                 let s = is_success(
                     action,
                     w.sees(states[e], targets[e]),
-                    rewards[e].len() as u32 + 1,
+                    t as u32 + 1,
                     cap as u32,
                 );
-                alive[e] = false;
                 terminal[e] = true;
                 success[e] = s;
                 s
@@ -129,49 +140,57 @@ pub fn a2c_loss(
                     .position(|&m| m == action)
                     .expect("movement action");
                 states[e] = w.successor(states[e], k);
+                continuing.push(row);
                 false
             };
             rewards[e].push(reward(ok));
-            value_data[e].push(value_v[e]);
-            if rewards[e].len() >= cap {
-                alive[e] = false;
-            }
+            value_data[e].push(value_v[row]);
         }
-        let idx = Tensor::<2, Int>::from_data(TensorData::new(chosen, [n_envs, 1]), device);
-        log_probs.push(logp.gather(1, idx).reshape([n_envs]));
+        let idx = Tensor::<2, Int>::from_data(TensorData::new(chosen, [b, 1]), device);
+        log_probs.push(logp.gather(1, idx).reshape([b]));
         entropies.push(entropy);
-        values.push(out.value.reshape([n_envs]));
-        masks.push(mask);
-        recurrent = out.state;
+        values.push(out.value.reshape([b]));
+        let next = if continuing.len() == b {
+            out.state
+        } else {
+            out.state.rows(&continuing)
+        };
+        let next_live: Vec<usize> = continuing.iter().map(|&row| live[row]).collect();
+        if t + 1 == cap {
+            capped = Some((next_live, next));
+            break;
+        }
+        live = next_live;
+        recurrent = next;
     }
     // Bootstrap episodes cut by the cap with the critic's value of their last state (SAVN).
-    let bootstrap: Vec<f32> = {
-        let feats = features_at(cache, &tasks, &states, device);
-        let out = policy.step(feats, word, &recurrent, None);
-        let v = to_vec(out.value);
-        (0..n_envs)
-            .map(|e| if terminal[e] { 0.0 } else { v[e] })
-            .collect()
-    };
-    let t_len = masks.len();
-    let mut ret = vec![0.0f32; t_len * n_envs];
-    let mut adv = vec![0.0f32; t_len * n_envs];
-    for e in 0..n_envs {
-        let (r, a) = returns_and_advantages(&rewards[e], &value_data[e], bootstrap[e], GAMMA, TAU);
-        for t in 0..r.len() {
-            ret[t * n_envs + e] = r[t];
-            adv[t * n_envs + e] = a[t];
+    let mut bootstrap = vec![0.0f32; n_envs];
+    if let Some((envs, state)) = capped.filter(|(envs, _)| !envs.is_empty()) {
+        let cut_tasks: Vec<(Arc<World>, Episode)> =
+            envs.iter().map(|&e| tasks[e].clone()).collect();
+        let cut_states: Vec<StateId> = envs.iter().map(|&e| states[e]).collect();
+        let cut_targets: Vec<ObjectClass> = envs.iter().map(|&e| targets[e]).collect();
+        let feats = features_at(cache, &cut_tasks, &cut_states, device);
+        let word = word_batch(words, &cut_targets, device);
+        let v = to_vec(policy.step(feats, word, &state, None).value);
+        for (&e, v) in envs.iter().zip(v) {
+            bootstrap[e] = v;
         }
     }
-    let mask_t = tensor2(masks.concat(), [t_len, n_envs], device);
-    let ret_t = tensor2(ret, [t_len, n_envs], device);
-    let adv_t = tensor2(adv, [t_len, n_envs], device);
-    let logp_t = Tensor::stack::<2>(log_probs, 0);
-    let ent_t = Tensor::stack::<2>(entropies, 0);
-    let val_t = Tensor::stack::<2>(values, 0);
+    let per_episode: Vec<(Vec<f32>, Vec<f32>)> = (0..n_envs)
+        .map(|e| returns_and_advantages(&rewards[e], &value_data[e], bootstrap[e], GAMMA, TAU))
+        .collect();
+    let steps = order.len();
+    let ret: Vec<f32> = order.iter().map(|&(e, t)| per_episode[e].0[t]).collect();
+    let adv: Vec<f32> = order.iter().map(|&(e, t)| per_episode[e].1[t]).collect();
+    let ret_t = Tensor::<1>::from_data(TensorData::new(ret, [steps]), device);
+    let adv_t = Tensor::<1>::from_data(TensorData::new(adv, [steps]), device);
+    let logp_t = Tensor::cat(log_probs, 0);
+    let ent_t = Tensor::cat(entropies, 0);
+    let val_t = Tensor::cat(values, 0);
     let n = n_envs as f32;
-    let policy_loss = ((-(logp_t * adv_t) - ent_t.clone() * 0.01) * mask_t.clone()).sum() / n;
-    let value_loss = ((ret_t - val_t).powf_scalar(2.0) * 0.5 * mask_t.clone()).sum() / n;
+    let policy_loss = (-(logp_t * adv_t) - ent_t.clone() * 0.01).sum() / n;
+    let value_loss = ((ret_t - val_t).powf_scalar(2.0) * 0.5).sum() / n;
     let loss = policy_loss.clone() + value_loss.clone() * 0.5;
     let stats = UpdateStats {
         episodes: n_envs,
@@ -180,7 +199,7 @@ pub fn a2c_loss(
         loss: to_vec(loss.clone())[0],
         policy_loss: to_vec(policy_loss)[0],
         value_loss: to_vec(value_loss)[0],
-        entropy: to_vec((ent_t * mask_t).sum())[0] / steps.max(1) as f32,
+        entropy: to_vec(ent_t.sum())[0] / steps.max(1) as f32,
     };
     (loss, tape, stats)
 }

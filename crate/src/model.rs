@@ -347,6 +347,20 @@ impl Recurrent {
             prev_probs: Tensor::zeros([batch, Action::COUNT], device),
         }
     }
+
+    /// The state of the batch rows `rows` (in that order), e.g. the episodes still running.
+    pub fn rows(&self, rows: &[usize]) -> Recurrent {
+        let device = self.h.device();
+        let idx = Tensor::<1, Int>::from_data(
+            TensorData::new(rows.iter().map(|&r| r as i64).collect(), [rows.len()]),
+            &device,
+        );
+        Recurrent {
+            h: self.h.clone().select(0, idx.clone()),
+            c: self.c.clone().select(0, idx.clone()),
+            prev_probs: self.prev_probs.clone().select(0, idx),
+        }
+    }
 }
 
 /// What one step returns: the actor's logits, the critic's value, the next recurrent state and
@@ -714,6 +728,46 @@ mod tests {
 
     fn vec2(t: Tensor<2>) -> Vec<f32> {
         t.into_data().try_to_vec::<f32>().unwrap()
+    }
+
+    /// Training drops finished episodes from the batch (`a2c_loss`): a step on some rows of a
+    /// state must give exactly those rows of the step on the whole batch, for every model.
+    #[test]
+    fn a_step_on_some_rows_equals_those_rows_of_the_whole_batch() {
+        let d = device();
+        let rows = [3usize, 0, 2];
+        for kind in ModelKind::ALL {
+            let p = policy(kind, &d);
+            let st = warm_state(&p, 4, &d);
+            let feats = random([4, CELLS, DV], 5, &d);
+            let words = random2([4, DW], 6, &d);
+            let whole = p.step(feats.clone(), words.clone(), &st, None);
+            let idx = Tensor::<1, Int>::from_data(
+                TensorData::new(rows.iter().map(|&r| r as i64).collect(), [rows.len()]),
+                &d,
+            );
+            let part = p.step(
+                feats.select(0, idx.clone()),
+                words.select(0, idx),
+                &st.rows(&rows),
+                None,
+            );
+            let (a, b) = (vec2(whole.logits), vec2(part.logits));
+            let (ha, hb) = (vec2(whole.state.h), vec2(part.state.h));
+            for (k, &r) in rows.iter().enumerate() {
+                for j in 0..Action::COUNT {
+                    let (x, y) = (a[r * Action::COUNT + j], b[k * Action::COUNT + j]);
+                    assert!(
+                        (x - y).abs() < 1e-5,
+                        "{kind:?} row {r} logit {j}: {x} vs {y}"
+                    );
+                }
+                for j in 0..HIDDEN {
+                    let (x, y) = (ha[r * HIDDEN + j], hb[k * HIDDEN + j]);
+                    assert!((x - y).abs() < 1e-5, "{kind:?} row {r} h {j}: {x} vs {y}");
+                }
+            }
+        }
     }
 
     #[test]
