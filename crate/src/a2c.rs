@@ -257,10 +257,104 @@ pub fn synthetic_loss(
 
 /// SAVN's optimiser: Adam with amsgrad and ε 1e-3.
 pub fn savn_adam() -> burn::optim::ModuleOptimizer {
-    burn::optim::AdamConfig::new()
-        .with_epsilon(1e-3)
-        .with_amsgrad(true)
-        .init()
+    burn::optim::ModuleOptimizer::from(FusedAmsgrad {
+        beta_1: 0.9,
+        beta_2: 0.999,
+        epsilon: 1e-3,
+    })
+}
+
+/// burn's Adam with AMSGrad (`AdamConfig` without weight decay), the same arithmetic and the
+/// same state record (`AdamState`, so checkpoints of either load in the other), as one pass
+/// over each parameter's five arrays on both cores instead of ~12 whole-tensor ops.
+///
+/// Why: burn's Adam allocates and streams a new 7.5M-element tensor per op; it took 76 ms of a
+/// 350 ms update (`cargo run --release --example update_phases`).
+#[derive(Clone, Debug)]
+pub struct FusedAmsgrad {
+    pub beta_1: f32,
+    pub beta_2: f32,
+    pub epsilon: f32,
+}
+
+impl burn::optim::Optimizer for FusedAmsgrad {
+    type State<const D: usize> = burn::optim::AdamState<D>;
+
+    fn step<const D: usize>(
+        &self,
+        lr: burn::optim::LearningRate,
+        tensor: Tensor<D>,
+        grad: Tensor<D>,
+        state: Option<Self::State<D>>,
+    ) -> (Tensor<D>, Option<Self::State<D>>) {
+        use rayon::prelude::*;
+        let device = tensor.device();
+        let shape = tensor.shape();
+        let floats = |t: Tensor<D>| t.into_data().try_into_vec::<f32>().expect("f32 tensor");
+        let mut param = floats(tensor);
+        let grad = floats(grad);
+        // `fresh_max`: v_max starts as this step's v (burn's first step, or a state without it).
+        let (time, mut m1, mut m2, mut max2, fresh_max) = match state {
+            Some(s) => {
+                let m = s.momentum;
+                let fresh_max = m.max_moment_2.is_none();
+                let max2 = m.max_moment_2.map(floats).unwrap_or_default();
+                (
+                    m.time + 1,
+                    floats(m.moment_1),
+                    floats(m.moment_2),
+                    max2,
+                    fresh_max,
+                )
+            }
+            None => {
+                let zeros = vec![0.0; grad.len()];
+                (1, zeros.clone(), zeros, Vec::new(), true)
+            }
+        };
+        if fresh_max {
+            max2 = vec![0.0; grad.len()];
+        }
+        let (b1, b2) = (self.beta_1, self.beta_2);
+        let bias_correction2_sqrt = (1.0 - b2.powi(time as i32)).sqrt();
+        let combined = bias_correction2_sqrt / (1.0 - b1.powi(time as i32));
+        let eps = self.epsilon * bias_correction2_sqrt;
+        let lr = lr as f32;
+        const CHUNK: usize = 1 << 16;
+        param
+            .par_chunks_mut(CHUNK)
+            .zip(grad.par_chunks(CHUNK))
+            .zip(m1.par_chunks_mut(CHUNK))
+            .zip(m2.par_chunks_mut(CHUNK))
+            .zip(max2.par_chunks_mut(CHUNK))
+            .for_each(|((((p, g), m1), m2), max2)| {
+                // Branch-free, bounds-check-free loops, so that they vectorise.
+                for ((m1, m2), &g) in m1.iter_mut().zip(m2.iter_mut()).zip(g) {
+                    *m1 = *m1 * b1 + g * (1.0 - b1);
+                    *m2 = *m2 * b2 + g * g * (1.0 - b2);
+                }
+                if fresh_max {
+                    max2.copy_from_slice(m2);
+                } else {
+                    for (max2, &m2) in max2.iter_mut().zip(m2.iter()) {
+                        *max2 = max2.max(m2);
+                    }
+                }
+                for ((p, &m1), &max2) in p.iter_mut().zip(m1.iter()).zip(max2.iter()) {
+                    *p -= m1 * combined / (max2.sqrt() + eps) * lr;
+                }
+            });
+        let tensor =
+            |v: Vec<f32>| Tensor::<D>::from_data(TensorData::new(v, shape.clone()), &device);
+        let mut momentum = burn::optim::AdaptiveMomentumState::new(time, tensor(m1), tensor(m2));
+        momentum.max_moment_2 = Some(tensor(max2));
+        (tensor(param), Some(burn::optim::AdamState::new(momentum)))
+    }
+
+    fn to_device<const D: usize>(mut state: Self::State<D>, device: &Device) -> Self::State<D> {
+        state.momentum = state.momentum.to_device(device);
+        state
+    }
 }
 
 /// SAVN's gradient-norm bound.
@@ -476,6 +570,60 @@ mod tests {
     use crate::rollout::run_policy_episodes;
     use crate::scene::SceneId;
     use std::collections::HashMap;
+
+    /// The fused optimiser against burn's Adam (AMSGrad, SAVN's ε): 12 steps of each from the
+    /// same start give the same parameters, and a state saved by one continues in the other.
+    #[test]
+    fn fused_amsgrad_equals_burns_adam_and_shares_its_checkpoints() {
+        use burn::nn::{Linear, LinearConfig};
+        use burn::optim::{GradientsParams, ModuleOptimizer};
+        let d = Device::flex().autodiff();
+        let burns = || {
+            burn::optim::AdamConfig::new()
+                .with_epsilon(1e-3)
+                .with_amsgrad(true)
+                .init()
+        };
+        let start = LinearConfig::new(5, 4).init(&d);
+        let run = |mut net: Linear, optim: &mut ModuleOptimizer, steps: std::ops::Range<usize>| {
+            for k in steps {
+                // Inputs whose scale changes so that v_max differs from v at some steps.
+                let scale = if k % 3 == 0 { 2.0 } else { 0.3 };
+                let x = Tensor::<2>::ones([3, 5], &d).mul_scalar(scale * (k as f32 + 1.0));
+                let loss = net.forward(x).powf_scalar(2.0).sum();
+                let grads = GradientsParams::from_grads(loss.backward(), &net);
+                net = optim.step(1e-2, net, grads);
+            }
+            net
+        };
+        let weights = |net: &Linear| to_vec(net.weight.val());
+        let (mut fused, mut reference) = (savn_adam(), burns());
+        let a = run(start.clone(), &mut fused, 0..12);
+        let b = run(start.clone(), &mut reference, 0..12);
+        let close = |x: &[f32], y: &[f32], what: &str| {
+            for (i, (p, q)) in x.iter().zip(y).enumerate() {
+                assert!(
+                    (p - q).abs() <= 1e-5 * (1.0 + q.abs()),
+                    "{what} [{i}]: {p} vs {q}"
+                );
+            }
+        };
+        close(&weights(&a), &weights(&b), "fused vs burn");
+        assert_ne!(weights(&a), weights(&start), "the steps moved the weights");
+        // Six steps fused, then six by burn's Adam from the fused state, equal twelve fused.
+        let mut first = savn_adam();
+        let half = run(start.clone(), &mut first, 0..6);
+        let bytes = first.into_bytes().expect("optimizer state");
+        let mut second = burns()
+            .from_bytes(bytes)
+            .expect("burn's Adam loads the fused state");
+        let resumed = run(half, &mut second, 6..12);
+        close(
+            &weights(&resumed),
+            &weights(&a),
+            "resumed in burn's Adam vs fused",
+        );
+    }
 
     fn shipped_encoder(device: &Device) -> Encoder {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
