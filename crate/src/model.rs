@@ -78,12 +78,21 @@ impl ModelKind {
         }
     }
 
-    fn lstm_input(self) -> usize {
+    /// The LSTM's input width d_in.
+    pub fn lstm_input(self) -> usize {
         match self {
             ModelKind::Concat => 3 * CELLS * EMBED,
             ModelKind::Mha => EMBED,
             _ => CELLS * EMBED,
         }
+    }
+
+    /// Floating-point operations of one training env step in the LSTM's two matmuls alone:
+    /// forward, input gradient and weight gradient, 2 × (d_in + 512) × 2048 each. A lower bound
+    /// on the whole step (ours: 44.8 of ~46 MFLOP), so a GEMM rate over it bounds the training
+    /// rate from above.
+    pub fn lstm_training_flops_per_step(self) -> f64 {
+        3.0 * 2.0 * ((self.lstm_input() + HIDDEN) * 4 * HIDDEN) as f64
     }
 }
 
@@ -345,6 +354,17 @@ impl Recurrent {
             h: Tensor::zeros([batch, HIDDEN], device),
             c: Tensor::zeros([batch, HIDDEN], device),
             prev_probs: Tensor::zeros([batch, Action::COUNT], device),
+        }
+    }
+
+    /// This state with `fresh` zero rows (episodes starting now) appended.
+    pub fn with_fresh_rows(self, fresh: usize) -> Recurrent {
+        let device = self.h.device();
+        let zeros = Recurrent::zeros(fresh, &device);
+        Recurrent {
+            h: Tensor::cat(vec![self.h, zeros.h], 0),
+            c: Tensor::cat(vec![self.c, zeros.c], 0),
+            prev_probs: Tensor::cat(vec![self.prev_probs, zeros.prev_probs], 0),
         }
     }
 

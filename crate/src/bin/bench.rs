@@ -64,6 +64,27 @@ fn render_fps(worlds: &[Arc<World>], poses: &[(usize, Pose)], size: usize, secon
     n as f64 / start.elapsed().as_secs_f64()
 }
 
+/// GFLOP/s of `[m, k] · [k, n]` on `device` (the median of `reps` products after one warm-up).
+fn gemm_gflops(m: usize, k: usize, n: usize, reps: usize, device: &Device) -> f64 {
+    let mut rng = Rng::new(1);
+    let mut random = |r: usize, c: usize| {
+        Tensor::<2>::from_data(
+            TensorData::new((0..r * c).map(|_| rng.range(-1.0, 1.0)).collect(), [r, c]),
+            device,
+        )
+    };
+    let (a, b) = (random(m, k), random(k, n));
+    let _ = a.clone().matmul(b.clone()).into_data();
+    let times = (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            let _ = a.clone().matmul(b.clone()).into_data();
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    2.0 * (m * k * n) as f64 / median(times) / 1e9
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
@@ -200,8 +221,16 @@ fn learning_figures(
             times.push(t.elapsed().as_secs_f64() * 1000.0);
         }
     }
+    // The machine's matmul rate, and the training rate it would allow if every LSTM FLOP ran
+    // at it: an upper bound, since it counts only the LSTM and no other work.
+    let gemm_big = gemm_gflops(2048, 2048, 2048, 5, &device);
+    let gemm_step = gemm_gflops(12, kind.lstm_input(), 2048, 21, &device);
+    let ceiling = gemm_big * 1e9 / kind.lstm_training_flops_per_step();
     let p = |s: &str| format!("{s}_{backend}");
     vec![
+        (p("gemm_gflops_2048"), gemm_big),
+        (p("gemm_gflops_12_rows"), gemm_step),
+        (p("train_env_steps_per_s_ceiling"), ceiling),
         (p("a2c_update_ms"), update_ms),
         (p("train_env_steps_per_s"), train_steps_per_s),
         (p("train_env_steps_per_s_a3c_2x6"), a3c_steps_per_s),

@@ -1,0 +1,55 @@
+use burn::prelude::*;
+use spatial_nav::a2c::{a2c_loss, gradients, savn_adam};
+use spatial_nav::encoder::{Encoder, FEATURE_DIM};
+use spatial_nav::episodes::TrainingSampler;
+use spatial_nav::model::{ModelConfig, ModelKind, Policy};
+use spatial_nav::rng::Rng;
+use spatial_nav::rollout::FeatureCache;
+use spatial_nav::scene::{SceneId, Split};
+use spatial_nav::words::WordVectors;
+use spatial_nav::world::World;
+use std::sync::Arc;
+use std::time::Instant;
+
+fn main() {
+    let device = Device::flex();
+    let ad = device.clone().autodiff();
+    let words = WordVectors::builtin();
+    let config = ModelConfig {
+        kind: ModelKind::Ours,
+        feature_dim: FEATURE_DIM,
+        word_dim: words.dim(),
+    };
+    let mut policy = Policy::new(config, 1, &ad);
+    let mut optim = savn_adam();
+    let mut rng = Rng::new(3);
+    let ids: Vec<SceneId> = SceneId::all_in(Split::Train)
+        .into_iter()
+        .filter(|id| id.index <= 2)
+        .collect();
+    let worlds: Vec<Arc<World>> = ids
+        .iter()
+        .map(|&id| Arc::new(World::generate(id)))
+        .collect();
+    let mut sampler = TrainingSampler::new(worlds, 5);
+    let mut cache = FeatureCache::new(Encoder::new(&device), device.clone());
+    let (mut tf, mut tb, mut to, mut steps) = (0.0, 0.0, 0.0, 0);
+    for k in 0..205 {
+        let t = Instant::now();
+        let (loss, tape, stats) =
+            a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
+        let t1 = t.elapsed().as_secs_f64();
+        let (grads, _) = gradients(&policy, loss, tape);
+        let t2 = t.elapsed().as_secs_f64();
+        policy = optim.step(1e-4, policy, grads);
+        let t3 = t.elapsed().as_secs_f64();
+        if k >= 185 {
+            tf += t1;
+            tb += t2 - t1;
+            to += t3 - t2;
+            steps += stats.steps;
+        }
+    }
+    println!("per update: rollout+forward {:.0} ms, backward+dW {:.0} ms, adam {:.0} ms; {:.1} steps/update; {:.0} env steps/s",
+        tf / 20.0 * 1e3, tb / 20.0 * 1e3, to / 20.0 * 1e3, steps as f64 / 20.0, steps as f64 / (tf + tb + to));
+}
