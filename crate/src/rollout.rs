@@ -135,7 +135,14 @@ pub(crate) fn word_batch(
 
 /// Runs episodes with a policy in lockstep batches (inference, sampled actions from the portable
 /// per-episode stream `episode_seed(seed, index)`), with the evaluation caps.
-/// Returns each episode's outcome and actions.
+/// Returns each episode's outcome and actions, in the order of `episodes`.
+///
+/// Up to `batch` episodes run at once; when one ends, the next episode takes its place at the
+/// following step (with a zero recurrent state), so a step always carries a full batch until
+/// the set runs out. Why: with trained policies most episodes end early while a few run to the
+/// 100/200-step caps, and in fixed chunks every step of such an episode held up a whole chunk.
+/// Rows are independent (tested in `model.rs`), so the actions do not depend on the batching.
+/// `progress(k)` is called with the number of episodes that finished at a step.
 #[allow(clippy::too_many_arguments)]
 pub fn run_policy_episodes(
     policy: &Policy,
@@ -148,70 +155,99 @@ pub fn run_policy_episodes(
     device: &Device,
     mut progress: impl FnMut(usize),
 ) -> Vec<(Outcome, Vec<Action>)> {
-    let mut results = Vec::with_capacity(episodes.len());
-    for (chunk_index, chunk) in episodes.chunks(batch).enumerate() {
-        let n = chunk.len();
-        let ws: Vec<&Arc<World>> = chunk.iter().map(|e| &worlds[&e.scene]).collect();
-        let targets: Vec<ObjectClass> = chunk.iter().map(|e| e.target).collect();
+    /// An episode in the batch.
+    struct Running {
+        index: usize,
+        world: Arc<World>,
+        state: StateId,
+        rng: Rng,
+        cap: u32,
+        actions: Vec<Action>,
+    }
+    let batch = batch.max(1);
+    let mut results: Vec<Option<(Outcome, Vec<Action>)>> = episodes.iter().map(|_| None).collect();
+    let mut running: Vec<Running> = Vec::with_capacity(batch);
+    // The recurrent state of `running`'s rows (None when the batch is empty).
+    let mut recurrent: Option<Recurrent> = None;
+    let mut next = 0;
+    loop {
+        let fresh = (batch - running.len()).min(episodes.len() - next);
+        for (index, e) in episodes.iter().enumerate().skip(next).take(fresh) {
+            let world = worlds[&e.scene].clone();
+            let state = world.state(e.start).expect("start is a state");
+            running.push(Running {
+                index,
+                world,
+                state,
+                rng: Rng::new(episode_seed(seed, index)),
+                cap: step_cap(e.scene.room, false),
+                actions: Vec::new(),
+            });
+        }
+        next += fresh;
+        if running.is_empty() {
+            break;
+        }
+        let state = match recurrent.take() {
+            Some(r) if fresh > 0 => r.with_fresh_rows(fresh),
+            Some(r) => r,
+            None => Recurrent::zeros(running.len(), device),
+        };
+        let b = running.len();
+        let reqs: Vec<(&Arc<World>, StateId)> =
+            running.iter().map(|r| (&r.world, r.state)).collect();
+        let feats = tensor3(cache.gather(&reqs), [b, CELLS, FEATURE_DIM], device);
+        let targets: Vec<ObjectClass> = running.iter().map(|r| episodes[r.index].target).collect();
         let word = word_batch(words, &targets, device);
-        let mut states: Vec<StateId> = chunk
-            .iter()
-            .zip(&ws)
-            .map(|(e, w)| w.state(e.start).expect("start is a state"))
-            .collect();
-        let mut rngs: Vec<Rng> = (0..n)
-            .map(|k| Rng::new(episode_seed(seed, chunk_index * batch + k)))
-            .collect();
-        let caps: Vec<u32> = chunk
-            .iter()
-            .map(|e| step_cap(e.scene.room, false))
-            .collect();
-        let mut actions: Vec<Vec<Action>> = vec![Vec::new(); n];
-        let mut done: Vec<Option<bool>> = vec![None; n];
-        let mut recurrent = Recurrent::zeros(n, device);
-        while done.iter().any(|d| d.is_none()) {
-            let reqs: Vec<(&Arc<World>, StateId)> =
-                ws.iter().zip(&states).map(|(w, &s)| (*w, s)).collect();
-            let feats = tensor3(cache.gather(&reqs), [n, CELLS, FEATURE_DIM], device);
-            let out = policy.step(feats, word.clone(), &recurrent, None);
-            let probs = to_vec(softmax(out.logits, 1));
-            for e in 0..n {
-                if done[e].is_some() {
-                    continue;
-                }
-                let a = Action::ALL[sample_action(
-                    &probs[e * Action::COUNT..(e + 1) * Action::COUNT],
-                    &mut rngs[e],
-                )];
-                actions[e].push(a);
-                let taken = actions[e].len() as u32;
-                if a == Action::Done {
-                    done[e] = Some(is_success(
-                        a,
-                        ws[e].sees(states[e], targets[e]),
-                        taken,
-                        caps[e],
-                    ));
-                } else {
-                    let k = MOVES.iter().position(|&m| m == a).expect("movement action");
-                    states[e] = ws[e].successor(states[e], k);
-                    if taken >= caps[e] {
-                        done[e] = Some(false);
-                    }
-                }
-            }
-            recurrent = out.state;
-        }
-        for e in 0..n {
-            let outcome = Outcome {
-                scene: chunk[e].scene,
-                optimal: chunk[e].optimal,
-                taken: actions[e].len() as u32,
-                success: done[e] == Some(true),
+        let out = policy.step(feats, word, &state, None);
+        let probs = to_vec(softmax(out.logits, 1));
+        let mut keep = Vec::with_capacity(b);
+        for (row, r) in running.iter_mut().enumerate() {
+            let a = Action::ALL[sample_action(
+                &probs[row * Action::COUNT..(row + 1) * Action::COUNT],
+                &mut r.rng,
+            )];
+            r.actions.push(a);
+            let taken = r.actions.len() as u32;
+            let target = episodes[r.index].target;
+            let end = if a == Action::Done {
+                Some(is_success(a, r.world.sees(r.state, target), taken, r.cap))
+            } else {
+                let k = MOVES.iter().position(|&m| m == a).expect("movement action");
+                r.state = r.world.successor(r.state, k);
+                (taken >= r.cap).then_some(false)
             };
-            results.push((outcome, std::mem::take(&mut actions[e])));
+            match end {
+                Some(success) => {
+                    let e = &episodes[r.index];
+                    let outcome = Outcome {
+                        scene: e.scene,
+                        optimal: e.optimal,
+                        taken,
+                        success,
+                    };
+                    results[r.index] = Some((outcome, std::mem::take(&mut r.actions)));
+                }
+                None => keep.push(row),
+            }
         }
-        progress(n);
+        let finished = b - keep.len();
+        if finished > 0 {
+            let mut row = 0;
+            running.retain(|_| {
+                row += 1;
+                keep.contains(&(row - 1))
+            });
+            progress(finished);
+        }
+        recurrent = match keep.len() {
+            0 => None,
+            k if k == b => Some(out.state),
+            _ => Some(out.state.rows(&keep)),
+        };
     }
     results
+        .into_iter()
+        .map(|r| r.expect("every episode ran"))
+        .collect()
 }
