@@ -21,8 +21,8 @@
 # test.json). A finished run (test.json present) is skipped; a run cut off, or stopped by the
 # cap before its budget, resumes from its last checkpoint. The encoder is web/weights/encoder.*,
 # shared by all systems (frozen, as the paper's ResNet18). Random and Oracle need no training.
-# JOBS=2 runs two trainings at once, one core each (flex is as fast on one thread as on two at
-# these shapes: docs/TRAINING.md).
+# JOBS=2 runs two trainings at once, one core each (RAYON_NUM_THREADS=1; A3C's two workers get
+# two); JOBS=1 runs one at a time on both cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -56,7 +56,7 @@ trained_episodes() {  # run-dir: the episodes its last checkpoint has trained (0
 }
 
 one_run() {  # system seed
-  local system=$1 seed=$2 dir="$ROOT/$1-s$2" model=$1 extra=() threads=1
+  local system=$1 seed=$2 dir="$ROOT/$1-s$2" model=$1 extra=() threads=$((JOBS > 1 ? 1 : 2))
   if [ "$system" = ours-a3c ]; then model=ours; extra=(--workers 2 --envs 6); threads=2; fi
   if [ -s "$dir/test.json" ]; then echo "$system seed $seed: done ($dir/test.json)"; return 0; fi
   mkdir -p "$dir/weights"
