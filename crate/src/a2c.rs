@@ -15,22 +15,26 @@ use burn::tensor::activation::{log_softmax, softmax};
 use burn::tensor::TensorData;
 use std::sync::Arc;
 
-/// Features [B, 49, d_v] of each task's current state.
-fn features_at(
+/// The policy's inputs for the episodes `envs` (batch rows in that order): the features
+/// [B, 49, d_v] of their current states and their targets' word vectors [B, d_g].
+fn observe(
     cache: &mut FeatureCache,
+    words: &WordVectors,
     tasks: &[(Arc<World>, Episode)],
     states: &[StateId],
+    envs: &[usize],
     device: &Device,
-) -> Tensor<3> {
-    let reqs: Vec<(&Arc<World>, StateId)> = tasks
-        .iter()
-        .zip(states)
-        .map(|((w, _), &s)| (w, s))
-        .collect();
-    tensor3(
-        cache.gather(&reqs),
-        [tasks.len(), CELLS, FEATURE_DIM],
-        device,
+) -> (Tensor<3>, Tensor<2>) {
+    let reqs: Vec<(&Arc<World>, StateId)> =
+        envs.iter().map(|&e| (&tasks[e].0, states[e])).collect();
+    let targets: Vec<ObjectClass> = envs.iter().map(|&e| tasks[e].1.target).collect();
+    (
+        tensor3(
+            cache.gather(&reqs),
+            [envs.len(), CELLS, FEATURE_DIM],
+            device,
+        ),
+        word_batch(words, &targets, device),
     )
 }
 
@@ -101,12 +105,7 @@ pub fn a2c_loss(
             break;
         }
         let b = live.len();
-        let live_tasks: Vec<(Arc<World>, Episode)> =
-            live.iter().map(|&e| tasks[e].clone()).collect();
-        let live_states: Vec<StateId> = live.iter().map(|&e| states[e]).collect();
-        let live_targets: Vec<ObjectClass> = live.iter().map(|&e| targets[e]).collect();
-        let feats = features_at(cache, &live_tasks, &live_states, device);
-        let word = word_batch(words, &live_targets, device);
+        let (feats, word) = observe(cache, words, &tasks, &states, &live, device);
         let out = policy.step_taped(feats, word, &recurrent, Some(rng), Some(&mut tape));
         let logp = log_softmax(out.logits.clone(), 1);
         let probs = softmax(out.logits, 1);
@@ -166,12 +165,7 @@ pub fn a2c_loss(
     // Bootstrap episodes cut by the cap with the critic's value of their last state (SAVN).
     let mut bootstrap = vec![0.0f32; n_envs];
     if let Some((envs, state)) = capped.filter(|(envs, _)| !envs.is_empty()) {
-        let cut_tasks: Vec<(Arc<World>, Episode)> =
-            envs.iter().map(|&e| tasks[e].clone()).collect();
-        let cut_states: Vec<StateId> = envs.iter().map(|&e| states[e]).collect();
-        let cut_targets: Vec<ObjectClass> = envs.iter().map(|&e| targets[e]).collect();
-        let feats = features_at(cache, &cut_tasks, &cut_states, device);
-        let word = word_batch(words, &cut_targets, device);
+        let (feats, word) = observe(cache, words, &tasks, &states, &envs, device);
         let v = to_vec(policy.step(feats, word, &state, None).value);
         for (&e, v) in envs.iter().zip(v) {
             bootstrap[e] = v;
@@ -293,28 +287,18 @@ impl burn::optim::Optimizer for FusedAmsgrad {
         let floats = |t: Tensor<D>| t.into_data().try_into_vec::<f32>().expect("f32 tensor");
         let mut param = floats(tensor);
         let grad = floats(grad);
-        // `fresh_max`: v_max starts as this step's v (burn's first step, or a state without it).
-        let (time, mut m1, mut m2, mut max2, fresh_max) = match state {
+        let zeros = || vec![0.0f32; grad.len()];
+        let (time, mut m1, mut m2, max2) = match state {
             Some(s) => {
                 let m = s.momentum;
-                let fresh_max = m.max_moment_2.is_none();
-                let max2 = m.max_moment_2.map(floats).unwrap_or_default();
-                (
-                    m.time + 1,
-                    floats(m.moment_1),
-                    floats(m.moment_2),
-                    max2,
-                    fresh_max,
-                )
+                let max2 = m.max_moment_2.map(floats);
+                (m.time + 1, floats(m.moment_1), floats(m.moment_2), max2)
             }
-            None => {
-                let zeros = vec![0.0; grad.len()];
-                (1, zeros.clone(), zeros, Vec::new(), true)
-            }
+            None => (1, zeros(), zeros(), None),
         };
-        if fresh_max {
-            max2 = vec![0.0; grad.len()];
-        }
+        // `fresh_max`: v_max starts as this step's v (burn's first step, or a state without it).
+        let fresh_max = max2.is_none();
+        let mut max2 = max2.unwrap_or_else(zeros);
         let (b1, b2) = (self.beta_1, self.beta_2);
         let bias_correction2_sqrt = (1.0 - b2.powi(time as i32)).sqrt();
         let combined = bias_correction2_sqrt / (1.0 - b1.powi(time as i32));

@@ -233,11 +233,7 @@ pub fn run_policy_episodes(
         }
         let finished = b - keep.len();
         if finished > 0 {
-            let mut row = 0;
-            running.retain(|_| {
-                row += 1;
-                keep.contains(&(row - 1))
-            });
+            running.retain(|r| results[r.index].is_none());
             progress(finished);
         }
         recurrent = match keep.len() {
