@@ -97,16 +97,26 @@ for system in $SYSTEMS; do
   case $system in ours|baseline) seeds=$SEEDS ;; *) seeds=$ABLATION_SEEDS ;; esac
   for seed in $seeds; do runs+=("$system $seed"); done
 done
-running=0
+# Failed runs are counted and named; the tables are still written from the others, and the script
+# then exits non-zero.
+failed=()
+declare -A run_of=() reaped=()
 for r in "${runs[@]}"; do
   # shellcheck disable=SC2086
   one_run $r &
-  running=$((running + 1))
-  if [ "$running" -ge "$JOBS" ]; then wait -n || echo "a run failed; see its train.log" >&2; running=$((running - 1)); fi
+  run_of[$!]=$r
+  while [ "$(jobs -rp | wc -l)" -ge "$JOBS" ]; do
+    done_pid=
+    wait -n -p done_pid || failed+=("${run_of[$done_pid]}")
+    reaped[$done_pid]=1
+  done
 done
-wait || true
+for pid in "${!run_of[@]}"; do
+  [ -n "${reaped[$pid]:-}" ] && continue
+  wait "$pid" || failed+=("${run_of[$pid]}")
+done
 case " $SYSTEMS " in
-  *" ours-a3c "*) for seed in $ABLATION_SEEDS; do one_run ours-a3c "$seed" || echo "ours-a3c seed $seed failed" >&2; done ;;
+  *" ours-a3c "*) for seed in $ABLATION_SEEDS; do one_run ours-a3c "$seed" || failed+=("ours-a3c $seed"); done ;;
 esac
 
 "$eval_bin" --tables "$ROOT" --curves "$ROOT/validation_curves.svg" | tee "$ROOT/tables.md"
@@ -129,3 +139,7 @@ for dir in "$ROOT"/*/; do
   done
 done
 echo "published to $PUBLISH"
+if [ "${#failed[@]}" -gt 0 ]; then
+  printf 'failed run (system seed): %s; see its train.log\n' "${failed[@]}" >&2
+  exit 1
+fi

@@ -1,8 +1,10 @@
 // A static server for the demo: web/ at /, the wasm-pack output pkg/ at /pkg/.
 // Usage: node scripts/serve.mjs [port] [host]
+// A malformed request path (bad escape, NUL byte) gets 400, anything outside the two folders 404;
+// no request stops the server (tests/serve_fuzz.mjs).
 import { createServer } from 'node:http';
 import { readFile, stat } from 'node:fs/promises';
-import { extname, join, normalize, resolve } from 'node:path';
+import { extname, isAbsolute, join, relative, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
 
 const root = resolve(fileURLToPath(new URL('..', import.meta.url)));
@@ -15,27 +17,51 @@ const types = {
   '.svg': 'image/svg+xml', '.bpk': 'application/octet-stream', '.ico': 'image/x-icon',
 };
 
-function resolvePath(url) {
-  const path = decodeURIComponent(new URL(url, 'http://x').pathname);
-  const [base, rest] = path.startsWith('/pkg/') ? ['pkg', path.slice(5)] : ['web', path.slice(1)];
-  const dir = join(root, base);
-  const file = normalize(join(dir, rest || 'index.html'));
-  return file.startsWith(dir) ? file : null;
+// Whether `file` is `dir` or lies below it (path-separator aware: web/ does not admit web2/).
+export function inside(dir, file) {
+  const rel = relative(dir, file);
+  return rel === '' || (!rel.startsWith('..') && !isAbsolute(rel));
 }
 
-createServer(async (req, res) => {
-  const file = resolvePath(req.url);
+// The file a request URL names: { file } or { status } (400 malformed, 404 outside).
+export function resolvePath(url) {
+  let path;
   try {
-    if (!file) throw new Error('outside');
+    path = decodeURIComponent(new URL(url, 'http://x').pathname);
+  } catch {
+    return { status: 400 };
+  }
+  if (path.includes('\0')) return { status: 400 };
+  const [base, rest] = path.startsWith('/pkg/') ? ['pkg', path.slice(5)] : ['web', path.slice(1)];
+  const dir = join(root, base);
+  const file = resolve(dir, rest || 'index.html');
+  return inside(dir, file) ? { file } : { status: 404 };
+}
+
+function reply(res, status, text) {
+  res.writeHead(status, { 'content-type': 'text/plain; charset=utf-8' });
+  res.end(text);
+}
+
+const server = createServer(async (req, res) => {
+  try {
+    const { file, status } = resolvePath(req.url);
+    if (!file) return reply(res, status, status === 400 ? 'bad request\n' : 'not found\n');
     let target = file;
     if ((await stat(target)).isDirectory()) target = join(target, 'index.html');
     const body = await readFile(target);
     res.writeHead(200, { 'content-type': types[extname(target)] || 'application/octet-stream', 'cache-control': 'no-cache' });
     res.end(body);
   } catch {
-    res.writeHead(404, { 'content-type': 'text/plain' });
-    res.end(`not found: ${req.url}\n`);
+    if (!res.headersSent) reply(res, 404, 'not found\n');
+    else res.destroy();
   }
-}).listen(port, host, () => {
-  console.log(`spatial-nav demo: http://${host}:${port}/`);
 });
+// A request node's parser refuses (bad request line, oversized header) gets 400, not a crash.
+server.on('clientError', (_err, socket) => {
+  if (socket.writable) socket.end('HTTP/1.1 400 Bad Request\r\nconnection: close\r\n\r\n');
+  else socket.destroy();
+});
+if (process.argv[1] === fileURLToPath(import.meta.url)) {
+  server.listen(port, host, () => console.log(`spatial-nav demo: http://${host}:${port}/`));
+}
