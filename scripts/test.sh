@@ -15,6 +15,10 @@ step() {
   current=$* started=$SECONDS
   printf '\n==> %s\n' "$*"
 }
+# A check that fails says what failed and stops the script. Under `set -e` a failing command
+# before the last of an `a && b` list, or a failing `! cmd`, would not stop it: every check is one
+# command per line, or ends in `|| fail`.
+fail() { echo "FAIL: $*" >&2; exit 1; }
 # Jobs started in the background (the browser's install, the browser test) end with the script.
 trap 'jobs -p | xargs -r kill 2>/dev/null || true' EXIT
 
@@ -25,11 +29,21 @@ if command -v rustup >/dev/null 2>&1; then
   rustup component list --installed | grep -q clippy || rustup component add clippy
 fi
 command -v node >/dev/null 2>&1 || { echo "node (>= 18) is required for the wasm tests" >&2; exit 1; }
-# Chromium and playwright-core install (network and disk) while the builds below use the cores.
+# Debian packages the tests need (as root, or through sudo).
+apt_install() {
+  local sudo=()
+  [ "$(id -u)" = 0 ] || sudo=(sudo)
+  "${sudo[@]}" apt-get update -qq || return 1
+  "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null || return 1
+}
+# Chromium, shellcheck and playwright-core install (network and disk) while the builds below use
+# the cores; one apt call, so that no two hold dpkg's lock.
 install_browser() {
-  if ! command -v chromium >/dev/null 2>&1; then
-    if [ "$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
-    else sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; fi
+  local missing=()
+  command -v chromium >/dev/null 2>&1 || missing+=(chromium)
+  command -v shellcheck >/dev/null 2>&1 || missing+=(shellcheck)
+  if [ "${#missing[@]}" -gt 0 ]; then
+    apt_install "${missing[@]}" || return 1
   fi
   (cd tests && npm install --no-audit --no-fund --silent)
 }
@@ -80,9 +94,9 @@ if (r.episodes !== 1000 || r.overall.success !== 100 || r.overall.spl !== 100) {
 }' "$PWD/target/oracle_test.json"
 cargo run --release --quiet --bin eval -- --agent random --split test --json target/random_test.json >/dev/null
 cargo run --release --quiet --bin eval -- --agent oracle --split val --sample 40 --seed 3 --trace target/trace.jsonl >/dev/null
-test "$(wc -l < target/trace.jsonl)" -eq 40
+[ "$(wc -l < target/trace.jsonl)" -eq 40 ] || fail "the trace has $(wc -l < target/trace.jsonl) lines, not 40"
 cargo run --release --quiet --bin eval -- --render-scene kitchen:26 --out target/kitchen26.png >/dev/null
-test -s target/kitchen26.png
+[ -s target/kitchen26.png ] || fail "no scene picture target/kitchen26.png"
 # A malformed episode file is refused with a message, not a panic.
 echo '{"format":"spatial-nav-episodes"}' > target/bad_episodes.json
 if out=$(cargo run --release --quiet --bin eval -- --episodes target/bad_episodes.json 2>&1); then
@@ -92,46 +106,68 @@ echo "$out" | grep -q "malformed episode file" || { echo "unexpected error text:
 
 step "training and model evaluation end to end (tiny budget)"
 smoke=target/smoke
-rm -rf "$smoke" && mkdir -p "$smoke/weights"
+rm -rf "$smoke"
+mkdir -p "$smoke/weights"
 cp web/weights/encoder.json web/weights/encoder.bpk "$smoke/weights/"
 train() { cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2 --val-episodes 8 \
-  --out "$smoke/weights" --run-dir "$smoke/run" "$@"; }
+  --out "$smoke/weights" --run-dir "${run_dir:-$smoke/run}" "$@"; }
 # A fresh run replaces the log a dead run left in its folder (a resumed one continues it).
-mkdir -p "$smoke/run" && echo '{"stale": "line of a dead run"}' > "$smoke/run/log.jsonl"
+mkdir -p "$smoke/run"
+echo '{"stale": "line of a dead run"}' > "$smoke/run/log.jsonl"
 train --episodes 24
-test -s "$smoke/run/curve.svg" && test -s "$smoke/weights/ours.bpk" && test "$(wc -l < "$smoke/run/log.jsonl")" -eq 2
+[ -s "$smoke/run/curve.svg" ] || fail "the smoke run drew no curve"
+[ -s "$smoke/weights/ours.bpk" ] || fail "the smoke run exported no weights"
+[ -s "$smoke/run/optimizer.state" ] || fail "the smoke run saved no optimizer state"
+[ "$(wc -l < "$smoke/run/log.jsonl")" -eq 2 ] || fail "the fresh smoke log has $(wc -l < "$smoke/run/log.jsonl") lines, not 2"
 # A resumed run continues from the checkpoint instead of starting over, and drops what a killed
 # run logged after its last checkpoint (here a line for update 3 of a checkpoint at update 2).
 echo '{"update": 3, "stale": "logged after the checkpoint"}' >> "$smoke/run/log.jsonl"
 resumed=$(train --episodes 48 --resume 2>&1)
 echo "$resumed" | grep -q "resuming at update 2" || { echo "resume did not continue: $resumed" >&2; exit 1; }
-test "$(wc -l < "$smoke/run/log.jsonl")" -eq 4 && ! grep -q stale "$smoke/run/log.jsonl"
+[ "$(wc -l < "$smoke/run/log.jsonl")" -eq 4 ] || fail "the resumed log has $(wc -l < "$smoke/run/log.jsonl") lines, not 4"
+if grep -q stale "$smoke/run/log.jsonl"; then fail "a stale log line survived the resume"; fi
+# The paper's rounds (--update rounds: 12 per-episode steps per round) train and resume too.
+run_dir="$smoke/rounds" train --episodes 24 --update rounds
+run_dir="$smoke/rounds" train --episodes 36 --update rounds --resume
+[ "$(wc -l < "$smoke/rounds/log.jsonl")" -eq 3 ] || fail "the rounds smoke log is not 3 lines"
 # A3C: two asynchronous workers of 2 episodes each; 24 episodes are 12 updates, validated every
 # 2 x 2 x 2 = 8 episodes.
-mkdir -p "$smoke/a3c-weights" && cp web/weights/encoder.json web/weights/encoder.bpk "$smoke/a3c-weights/"
+mkdir -p "$smoke/a3c-weights"
+cp web/weights/encoder.json web/weights/encoder.bpk "$smoke/a3c-weights/"
 cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2 --val-episodes 8 \
   --out "$smoke/a3c-weights" --run-dir "$smoke/a3c" --workers 2 --envs 2 --episodes 24
-test "$(wc -l < "$smoke/a3c/log.jsonl")" -eq 12
-test "$(grep -c val_success "$smoke/a3c/log.jsonl")" -eq 3
+[ "$(wc -l < "$smoke/a3c/log.jsonl")" -eq 12 ] || fail "the A3C smoke log is not 12 lines"
+[ "$(grep -c val_success "$smoke/a3c/log.jsonl")" -eq 3 ] || fail "the A3C smoke run did not validate 3 times"
 cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/ours.json" --split test --sample 20 --json "$smoke/eval.json" >/dev/null
-node -e 'const r = require(process.argv[1]); if (r.episodes !== 20 || r.agent !== "ours") process.exit(1)' "$PWD/$smoke/eval.json"
+node -e 'const r = require(process.argv[1]); if (r.episodes !== 20 || r.agent !== "ours") process.exit(1)' "$PWD/$smoke/eval.json" ||
+  fail "the smoke model's report is not 20 episodes of ours"
 # The tables of scripts/reproduce.sh from a folder laid out as it writes one.
 tables=target/smoke-tables
-rm -rf "$tables" && mkdir -p "$tables/ours-s1/weights" "$tables/ours-s1/run"
-cp target/random_test.json "$tables/random.json" && cp target/oracle_test.json "$tables/oracle.json"
-cp "$smoke/eval.json" "$tables/ours-s1/test.json" && cp "$smoke/weights/ours.json" "$tables/ours-s1/weights/"
+rm -rf "$tables"
+mkdir -p "$tables/ours-s1/weights" "$tables/ours-s1/run"
+cp target/random_test.json "$tables/random.json"
+cp target/oracle_test.json "$tables/oracle.json"
+cp "$smoke/eval.json" "$tables/ours-s1/test.json"
+cp "$smoke/weights/ours.json" "$tables/ours-s1/weights/"
 cp "$smoke/run/progress.json" "$smoke/run/log.jsonl" "$tables/ours-s1/run/"
 cargo run --release --quiet --bin eval -- --tables "$tables" --curves "$tables/curves.svg" > "$tables/tables.md"
-grep -q "<polyline" "$tables/curves.svg" && grep -q "ours s1" "$tables/curves.svg"
+grep -q "<polyline" "$tables/curves.svg" || fail "the validation curves have no line"
+grep -q "ours s1" "$tables/curves.svg" || fail "the validation curves do not name the smoke run"
 grep -q "| Ours (A2C) | 1 | 7540362 | " "$tables/tables.md" || { echo "tables lack the smoke run:"; cat "$tables/tables.md"; exit 1; } >&2
-grep -q "| Ours (MHA) | not run |" "$tables/tables.md"
+grep -q "| Ours (MHA) | not run |" "$tables/tables.md" || fail "the tables do not mark MHA as not run"
+# The minutes chart of the update-rule comparison, from the smoke run's log.
+cargo run --release --quiet --bin eval -- --minutes-chart "$tables/minutes.png" --log "ours=$smoke/run/log.jsonl" >/dev/null
+[ -s "$tables/minutes.png" ] || fail "no minutes chart"
 # Wrong model, corrupt and truncated weights are refused with a message naming the problem.
 expect_error() { local want=$1; shift; if out=$("$@" 2>&1); then echo "accepted: $*" >&2; exit 1; fi
   echo "$out" | grep -q "$want" || { echo "expected '$want' in: $out" >&2; exit 1; }; }
 expect_error "weights are for model 'ours', not 'baseline'" \
   cargo run --release --quiet --bin eval -- --agent model --model baseline --weights "$smoke/weights/ours.json" --sample 4
-head -c 1000 "$smoke/weights/ours.bpk" > "$smoke/weights/cut.bpk" && cp "$smoke/weights/ours.json" "$smoke/weights/cut.json"
+head -c 1000 "$smoke/weights/ours.bpk" > "$smoke/weights/cut.bpk"
+cp "$smoke/weights/ours.json" "$smoke/weights/cut.json"
 expect_error "corrupt or truncated" cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/cut.json" --sample 4
+expect_error "unknown update 'sometimes'" cargo run --release --quiet --bin train -- --update sometimes
+expect_error "the learning rate must be in (0, 1)" cargo run --release --quiet --bin train -- --lr 0
 
 step "wasm: build, pixels identical to native, render speed under Node"
 cargo build --release --lib --target wasm32-unknown-unknown --no-default-features
@@ -141,10 +177,17 @@ node tests/wasm_render.mjs "${CARGO_TARGET_DIR:-target}"/wasm32-unknown-unknown/
 step "page: wasm package (wasm-pack, +simd128)"
 scripts/build_web.sh
 
+step "demo server: a burst of fuzzed request paths (tests/serve_fuzz.mjs)"
+node tests/serve_fuzz.mjs 400
+
 # In Chromium: episode, attention, map, side by side, human keys, evaluator, missing weights.
 step "page in Chromium (tests/browser.mjs)"
-wait "$browser_install" || { cat target/browser-install.log; echo "installing chromium / playwright-core failed" >&2; exit 1; }
+wait "$browser_install" || { cat target/browser-install.log; fail "installing chromium / shellcheck / playwright-core failed"; }
+
 CHROMIUM="$(command -v chromium)" node tests/browser.mjs target/browser
+
+step "shellcheck (scripts/*.sh, .ci/run)"
+shellcheck scripts/*.sh .ci/run
 
 step "page API under Node (started before cargo test): waiting for it to finish"
 node_ok=0; wait "$node_test" || node_ok=$?

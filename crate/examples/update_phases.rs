@@ -1,5 +1,9 @@
+//! Diagnostic: one training round split into rollout (forward), backward with the tape's
+//! gradients and clipping, and the optimiser, under an update rule (`-- rounds` (default) or
+//! `-- mean`), on 8 training scenes, rounds 185–205 of an untrained ours.
 use burn::prelude::*;
-use spatial_nav::a2c::{a2c_loss, gradients, savn_adam};
+use spatial_nav::a2c::{a2c_loss, round_gradients, UpdateRule};
+use spatial_nav::amsgrad::Amsgrad;
 use spatial_nav::encoder::{Encoder, FEATURE_DIM};
 use spatial_nav::episodes::TrainingSampler;
 use spatial_nav::model::{ModelConfig, ModelKind, Policy};
@@ -12,6 +16,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 fn main() {
+    let rule = UpdateRule::parse(&std::env::args().nth(1).unwrap_or("rounds".into()))
+        .unwrap_or_else(|e| panic!("{e}"));
     let device = Device::flex();
     let ad = device.clone().autodiff();
     let words = WordVectors::builtin();
@@ -21,7 +27,7 @@ fn main() {
         word_dim: words.dim(),
     };
     let mut policy = Policy::new(config, 1, &ad);
-    let mut optim = savn_adam();
+    let mut optim = Amsgrad::savn();
     let mut rng = Rng::new(3);
     let ids: Vec<SceneId> = SceneId::all_in(Split::Train)
         .into_iter()
@@ -39,9 +45,9 @@ fn main() {
         let (loss, tape, stats) =
             a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
         let t1 = t.elapsed().as_secs_f64();
-        let (grads, _) = gradients(&policy, loss, tape);
+        let (grads, _) = round_gradients(rule, loss, tape, stats.episodes);
         let t2 = t.elapsed().as_secs_f64();
-        policy = optim.step(1e-4, policy, grads);
+        policy = optim.step(1e-4, policy, &grads);
         let t3 = t.elapsed().as_secs_f64();
         if k >= 185 {
             tf += t1;

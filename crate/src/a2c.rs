@@ -1,18 +1,22 @@
 //! A2C training (SPEC §5) on cached encoder features. Native only.
 
+use crate::amsgrad::{Amsgrad, Gradient};
 use crate::catalog::ObjectClass;
 use crate::encoder::FEATURE_DIM;
 use crate::episodes::{Episode, TrainingSampler};
-use crate::model::{InputTape, Policy, Recurrent, CELLS};
+use crate::model::{Policy, Recurrent, CELLS};
 use crate::returns::{returns_and_advantages, GAMMA, TAU};
 use crate::rng::Rng;
 use crate::rollout::{sample_action, tensor2, tensor3, to_vec, word_batch, FeatureCache};
 use crate::rules::{is_success, reward, step_cap, Action};
+use crate::tape::{InputTape, TapedGradient};
 use crate::words::WordVectors;
 use crate::world::{StateId, World, MOVES};
+use burn::module::ParamId;
 use burn::prelude::*;
 use burn::tensor::activation::{log_softmax, softmax};
 use burn::tensor::TensorData;
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// The policy's inputs for the episodes `envs` (batch rows in that order): the features
@@ -61,9 +65,10 @@ pub struct UpdateStats {
     pub entropy: f32,
 }
 
-/// One synchronous A2C update: `n_envs` training episodes (capped at 30 steps) run in lockstep
-/// through the autodiff policy, then one gradient step on the summed SAVN loss (averaged over
-/// environments). Returns the loss tensor for the caller's optimizer and the statistics.
+/// One round of A2C: `n_envs` training episodes (capped at 30 steps) run in lockstep through the
+/// autodiff policy from the same parameters. Returns the SAVN loss summed over the episodes
+/// (each episode's own loss is its term), the tape that turns it into gradients — averaged
+/// ([`mean_gradients`]) or per episode ([`episode_gradients`]) — and the statistics.
 ///
 /// Each step runs the policy on the episodes still going only: an episode that has chosen Done
 /// leaves the batch (its recurrent rows are dropped), so an update costs its live env steps,
@@ -106,6 +111,7 @@ pub fn a2c_loss(
         }
         let b = live.len();
         let (feats, word) = observe(cache, words, &tasks, &states, &live, device);
+        tape.set_rows(&live);
         let out = policy.step_taped(feats, word, &recurrent, Some(rng), Some(&mut tape));
         let logp = log_softmax(out.logits.clone(), 1);
         let probs = softmax(out.logits, 1);
@@ -183,16 +189,17 @@ pub fn a2c_loss(
     let ent_t = Tensor::cat(entropies, 0);
     let val_t = Tensor::cat(values, 0);
     let n = n_envs as f32;
-    let policy_loss = (-(logp_t * adv_t) - ent_t.clone() * 0.01).sum() / n;
-    let value_loss = ((ret_t - val_t).powf_scalar(2.0) * 0.5).sum() / n;
+    let policy_loss = (-(logp_t * adv_t) - ent_t.clone() * 0.01).sum();
+    let value_loss = ((ret_t - val_t).powf_scalar(2.0) * 0.5).sum();
     let loss = policy_loss.clone() + value_loss.clone() * 0.5;
+    // The statistics are per episode (the mean update's loss).
     let stats = UpdateStats {
         episodes: n_envs,
         steps,
         successes: success.iter().filter(|&&s| s).count(),
-        loss: to_vec(loss.clone())[0],
-        policy_loss: to_vec(policy_loss)[0],
-        value_loss: to_vec(value_loss)[0],
+        loss: to_vec(loss.clone())[0] / n,
+        policy_loss: to_vec(policy_loss)[0] / n,
+        value_loss: to_vec(value_loss)[0] / n,
         entropy: to_vec(ent_t.sum())[0] / steps.max(1) as f32,
     };
     (loss, tape, stats)
@@ -249,131 +256,129 @@ pub fn synthetic_loss(
     (total / n_envs as f32, tape)
 }
 
-/// SAVN's optimiser: Adam with amsgrad and ε 1e-3.
-pub fn savn_adam() -> burn::optim::ModuleOptimizer {
-    burn::optim::ModuleOptimizer::from(FusedAmsgrad {
-        beta_1: 0.9,
-        beta_2: 0.999,
-        epsilon: 1e-3,
-    })
-}
-
-/// burn's Adam with AMSGrad (`AdamConfig` without weight decay), the same arithmetic and the
-/// same state record (`AdamState`, so checkpoints of either load in the other), as one pass
-/// over each parameter's five arrays on both cores instead of ~12 whole-tensor ops.
-///
-/// Why: burn's Adam allocates and streams a new 7.5M-element tensor per op; it took 76 ms of a
-/// 350 ms update (`cargo run --release --example update_phases`).
-#[derive(Clone, Debug)]
-pub struct FusedAmsgrad {
-    pub beta_1: f32,
-    pub beta_2: f32,
-    pub epsilon: f32,
-}
-
-impl burn::optim::Optimizer for FusedAmsgrad {
-    type State<const D: usize> = burn::optim::AdamState<D>;
-
-    fn step<const D: usize>(
-        &self,
-        lr: burn::optim::LearningRate,
-        tensor: Tensor<D>,
-        grad: Tensor<D>,
-        state: Option<Self::State<D>>,
-    ) -> (Tensor<D>, Option<Self::State<D>>) {
-        use rayon::prelude::*;
-        let device = tensor.device();
-        let shape = tensor.shape();
-        let floats = |t: Tensor<D>| t.into_data().try_into_vec::<f32>().expect("f32 tensor");
-        let mut param = floats(tensor);
-        let grad = floats(grad);
-        let zeros = || vec![0.0f32; grad.len()];
-        let (time, mut m1, mut m2, max2) = match state {
-            Some(s) => {
-                let m = s.momentum;
-                let max2 = m.max_moment_2.map(floats);
-                (m.time + 1, floats(m.moment_1), floats(m.moment_2), max2)
-            }
-            None => (1, zeros(), zeros(), None),
-        };
-        // `fresh_max`: v_max starts as this step's v (burn's first step, or a state without it).
-        let fresh_max = max2.is_none();
-        let mut max2 = max2.unwrap_or_else(zeros);
-        let (b1, b2) = (self.beta_1, self.beta_2);
-        let bias_correction2_sqrt = (1.0 - b2.powi(time as i32)).sqrt();
-        let combined = bias_correction2_sqrt / (1.0 - b1.powi(time as i32));
-        let eps = self.epsilon * bias_correction2_sqrt;
-        let lr = lr as f32;
-        const CHUNK: usize = 1 << 16;
-        param
-            .par_chunks_mut(CHUNK)
-            .zip(grad.par_chunks(CHUNK))
-            .zip(m1.par_chunks_mut(CHUNK))
-            .zip(m2.par_chunks_mut(CHUNK))
-            .zip(max2.par_chunks_mut(CHUNK))
-            .for_each(|((((p, g), m1), m2), max2)| {
-                // Branch-free, bounds-check-free loops, so that they vectorise.
-                for ((m1, m2), &g) in m1.iter_mut().zip(m2.iter_mut()).zip(g) {
-                    *m1 = *m1 * b1 + g * (1.0 - b1);
-                    *m2 = *m2 * b2 + g * g * (1.0 - b2);
-                }
-                if fresh_max {
-                    max2.copy_from_slice(m2);
-                } else {
-                    for (max2, &m2) in max2.iter_mut().zip(m2.iter()) {
-                        *max2 = max2.max(m2);
-                    }
-                }
-                for ((p, &m1), &max2) in p.iter_mut().zip(m1.iter()).zip(max2.iter()) {
-                    *p -= m1 * combined / (max2.sqrt() + eps) * lr;
-                }
-            });
-        let tensor =
-            |v: Vec<f32>| Tensor::<D>::from_data(TensorData::new(v, shape.clone()), &device);
-        let mut momentum = burn::optim::AdaptiveMomentumState::new(time, tensor(m1), tensor(m2));
-        momentum.max_moment_2 = Some(tensor(max2));
-        (tensor(param), Some(burn::optim::AdamState::new(momentum)))
-    }
-
-    fn to_device<const D: usize>(mut state: Self::State<D>, device: &Device) -> Self::State<D> {
-        state.momentum = state.momentum.to_device(device);
-        state
-    }
-}
-
 /// SAVN's gradient-norm bound.
 pub const MAX_GRAD_NORM: f32 = 100.0;
 
-/// The clipped gradients of `loss` for `policy`'s parameters: backward, the recurrent weights'
-/// gradients from the tape, global gradient-norm clipping. Returns them and the norm before
-/// clipping.
-pub fn gradients(
-    policy: &Policy,
-    loss: Tensor<1>,
-    tape: InputTape,
-) -> (burn::optim::GradientsParams, f32) {
-    let mut raw = loss.backward();
-    let recurrent = tape.weight_gradients(&mut raw);
-    let mut grads = burn::optim::GradientsParams::from_grads(raw, policy);
-    if let Some((d_ih, d_hh)) = recurrent {
-        grads.register(policy.lstm.w_ih.id, d_ih);
-        grads.register(policy.lstm.w_hh.id, d_hh);
+/// How a round's episodes update the parameters (`train --update`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UpdateRule {
+    /// The paper's runner (SAVN's `train_episode` rounds): each episode's own gradient at the
+    /// round's parameters, clipped alone, then one AMSGrad step per episode in sequence.
+    Rounds,
+    /// One AMSGrad step on the episodes' mean gradient, clipped once.
+    Mean,
+}
+
+impl UpdateRule {
+    pub fn parse(s: &str) -> Result<UpdateRule, String> {
+        match s.trim() {
+            "rounds" => Ok(UpdateRule::Rounds),
+            "mean" => Ok(UpdateRule::Mean),
+            other => Err(format!(
+                "unknown update '{other}' (expected rounds or mean)"
+            )),
+        }
     }
-    let norm = clip_grad_norm(policy, &mut grads, MAX_GRAD_NORM);
+}
+
+/// A round's gradients: per parameter id, the steps to take.
+pub type RoundGradients = HashMap<ParamId, Gradient>;
+
+/// Scales each step's gradients so that its global norm (over every parameter) is at most
+/// `MAX_GRAD_NORM`, as PyTorch's `clip_grad_norm_` (SAVN clips at 100; burn's built-in clipping
+/// works per tensor, a different rule). Returns each step's norm before clipping.
+pub fn clip_each_step(grads: &mut RoundGradients, steps: usize) -> Vec<f32> {
+    let mut squares = vec![0.0f64; steps];
+    for g in grads.values() {
+        for (s, v) in squares.iter_mut().zip(g.squared_norms()) {
+            *s += v;
+        }
+    }
+    let norms: Vec<f32> = squares.iter().map(|s| s.sqrt() as f32).collect();
+    let factors: Vec<f32> = norms
+        .iter()
+        .map(|&n| {
+            if n > MAX_GRAD_NORM {
+                MAX_GRAD_NORM / (n + 1e-6)
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    if factors.iter().any(|&f| f != 1.0) {
+        for g in grads.values_mut() {
+            g.scale(&factors);
+        }
+    }
+    norms
+}
+
+/// The clipped mean gradient of a round whose summed loss is `loss` over `episodes` (one
+/// step). Returns it and its norm before clipping.
+pub fn mean_gradients(loss: Tensor<1>, tape: InputTape, episodes: usize) -> (RoundGradients, f32) {
+    let mut raw = (loss / episodes as f32).backward();
+    let floats = |t: TapedGradient| match t {
+        TapedGradient::Matrix(id, t) => (id, t.into_data().try_into_vec::<f32>()),
+        TapedGradient::Vector(id, t) => (id, t.into_data().try_into_vec::<f32>()),
+    };
+    let mut grads: RoundGradients = tape
+        .gradients(&mut raw)
+        .into_iter()
+        .map(|g| {
+            let (id, v) = floats(g);
+            let values = v.expect("f32 gradient");
+            (id, Gradient::Stacked { values, steps: 1 })
+        })
+        .collect();
+    let norm = clip_each_step(&mut grads, 1)[0];
     (grads, norm)
 }
 
-/// One optimiser step on `loss`: [`gradients`], then Adam. Returns the updated policy and the
-/// gradient norm before clipping.
-pub fn apply_update(
-    policy: Policy,
-    optim: &mut burn::optim::ModuleOptimizer,
+/// Each episode's own gradient of a round whose summed loss is `loss`, each clipped alone
+/// (SAVN's non-adaptive runner clips every worker's gradient), as `episodes` steps per
+/// parameter. Returns them and each episode's norm before clipping.
+pub fn episode_gradients(
     loss: Tensor<1>,
     tape: InputTape,
+    episodes: usize,
+) -> (RoundGradients, Vec<f32>) {
+    let mut raw = loss.backward();
+    let mut grads = tape.episode_gradients(&mut raw, episodes);
+    let norms = clip_each_step(&mut grads, episodes);
+    (grads, norms)
+}
+
+/// A round's clipped gradients under `rule`, from its summed loss over `episodes`, and the
+/// gradient norm before clipping (for rounds, the mean of the episodes').
+pub fn round_gradients(
+    rule: UpdateRule,
+    loss: Tensor<1>,
+    tape: InputTape,
+    episodes: usize,
+) -> (RoundGradients, f32) {
+    match rule {
+        UpdateRule::Mean => mean_gradients(loss, tape, episodes),
+        UpdateRule::Rounds => {
+            let (grads, norms) = episode_gradients(loss, tape, episodes);
+            let mean = norms.iter().sum::<f32>() / norms.len().max(1) as f32;
+            (grads, mean)
+        }
+    }
+}
+
+/// One round's update of `policy` under `rule` from its summed loss over `episodes`. Returns
+/// the updated policy and the gradient norm before clipping.
+pub fn apply_update(
+    policy: Policy,
+    optim: &mut Amsgrad,
+    rule: UpdateRule,
+    loss: Tensor<1>,
+    tape: InputTape,
+    episodes: usize,
     lr: f64,
 ) -> (Policy, f32) {
-    let (grads, norm) = gradients(&policy, loss, tape);
-    (optim.step(lr, policy, grads), norm)
+    let (grads, norm) = round_gradients(rule, loss, tape, episodes);
+    (optim.step(lr, policy, &grads), norm)
 }
 
 /// A worker's copy of the shared policy for A3C: the same parameter ids and values in fresh
@@ -399,7 +404,7 @@ pub fn worker_copy(policy: &Policy) -> Policy {
 /// episodes done so far (for the curriculum).
 pub struct A3cShared {
     pub policy: Option<Policy>,
-    pub optim: burn::optim::ModuleOptimizer,
+    pub optim: Amsgrad,
     pub episodes: u64,
 }
 
@@ -408,6 +413,13 @@ pub struct A3cUpdate {
     pub stats: UpdateStats,
     pub grad_norm: f32,
     pub max_optimal: Option<u32>,
+}
+
+/// What an A3C run's workers all use.
+pub struct A3cRecipe {
+    pub rule: UpdateRule,
+    pub lr: f64,
+    pub curriculum_until: u64,
 }
 
 /// What one A3C worker needs of its own.
@@ -420,18 +432,17 @@ pub struct A3cWorker {
 
 /// An A3C worker (the paper's second row; SPEC §5: "the same update applied asynchronously by
 /// parallel workers"): until `stop`, copy the shared parameters, run `envs` training episodes
-/// through the copy, compute the clipped gradient, and apply it to the shared policy with the
-/// shared Adam — while the other workers run theirs on parameters that may be a few updates
-/// old. Every update is sent on `done`; a non-finite loss is sent without being applied.
-#[allow(clippy::too_many_arguments)]
+/// through the copy, compute the clipped gradients (per episode under `Rounds`, as SAVN's
+/// one-episode workers), and apply them to the shared policy with the shared Adam — while the
+/// other workers run theirs on parameters that may be a few updates old. Every update is sent
+/// on `done`; a non-finite loss is sent without being applied.
 pub fn a3c_worker(
     mut me: A3cWorker,
     shared: &std::sync::Mutex<A3cShared>,
     stop: &std::sync::atomic::AtomicBool,
     done: std::sync::mpsc::Sender<A3cUpdate>,
     words: &WordVectors,
-    lr: f64,
-    curriculum_until: u64,
+    recipe: &A3cRecipe,
     device: &Device,
 ) {
     use std::sync::atomic::Ordering;
@@ -443,7 +454,7 @@ pub fn a3c_worker(
             let p = g.policy.as_ref().expect("the shared policy is in place");
             (
                 worker_copy(p),
-                curriculum_max_optimal(g.episodes, curriculum_until),
+                curriculum_max_optimal(g.episodes, recipe.curriculum_until),
             )
         };
         me.sampler.set_max_optimal(max_optimal);
@@ -458,13 +469,13 @@ pub fn a3c_worker(
         );
         let mut grad_norm = f32::NAN;
         if stats.loss.is_finite() {
-            let (grads, norm) = gradients(&local, loss, tape);
+            let (grads, norm) = round_gradients(recipe.rule, loss, tape, stats.episodes);
             grad_norm = norm;
             let mut g = shared
                 .lock()
                 .expect("a worker panicked holding the shared policy");
             let p = g.policy.take().expect("the shared policy is in place");
-            g.policy = Some(g.optim.step(lr, p, grads));
+            g.policy = Some(g.optim.step(recipe.lr, p, &grads));
             g.episodes += stats.episodes as u64;
         }
         let finite = stats.loss.is_finite();
@@ -494,54 +505,6 @@ pub fn backend_device(name: &str) -> Result<Device, String> {
     }
 }
 
-/// Global gradient-norm clipping as PyTorch's `clip_grad_norm_` (SAVN clips at 100): burn's
-/// built-in clipping works per parameter tensor, which is a different rule.
-pub fn clip_grad_norm<M: burn::module::Module>(
-    module: &M,
-    grads: &mut burn::optim::GradientsParams,
-    max_norm: f32,
-) -> f32 {
-    use burn::module::{ModuleVisitor, Param};
-    struct SquaredNorm<'a> {
-        grads: &'a burn::optim::GradientsParams,
-        acc: Vec<Tensor<1>>,
-    }
-    impl ModuleVisitor for SquaredNorm<'_> {
-        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
-            if let Some(g) = self.grads.get::<D>(p.id) {
-                self.acc.push(g.square().sum());
-            }
-        }
-    }
-    struct Scale<'a> {
-        grads: &'a mut burn::optim::GradientsParams,
-        factor: f32,
-    }
-    impl ModuleVisitor for Scale<'_> {
-        fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
-            if let Some(g) = self.grads.remove::<D>(p.id) {
-                self.grads.register::<D>(p.id, g.mul_scalar(self.factor));
-            }
-        }
-    }
-    let mut v = SquaredNorm {
-        grads,
-        acc: Vec::new(),
-    };
-    module.visit(&mut v);
-    if v.acc.is_empty() {
-        return 0.0;
-    }
-    let norm = Tensor::cat(v.acc, 0).sum().sqrt().into_scalar::<f32>();
-    if norm > max_norm {
-        module.visit(&mut Scale {
-            grads,
-            factor: max_norm / (norm + 1e-6),
-        });
-    }
-    norm
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -555,58 +518,150 @@ mod tests {
     use crate::scene::SceneId;
     use std::collections::HashMap;
 
-    /// The fused optimiser against burn's Adam (AMSGrad, SAVN's ε): 12 steps of each from the
-    /// same start give the same parameters, and a state saved by one continues in the other.
+    /// The same seed gives the same parameters, bit for bit: three rounds of the default rule
+    /// from one start, twice.
     #[test]
-    fn fused_amsgrad_equals_burns_adam_and_shares_its_checkpoints() {
-        use burn::nn::{Linear, LinearConfig};
-        use burn::optim::{GradientsParams, ModuleOptimizer};
-        let d = Device::flex().autodiff();
-        let burns = || {
-            burn::optim::AdamConfig::new()
-                .with_epsilon(1e-3)
-                .with_amsgrad(true)
-                .init()
+    fn rounds_are_deterministic_bit_for_bit() {
+        let device = Device::flex();
+        let ad = device.clone().autodiff();
+        let world = Arc::new(World::generate(SceneId {
+            room: crate::catalog::RoomType::Bedroom,
+            index: 3,
+        }));
+        let tasks: Vec<(Arc<World>, Episode)> = scene_episodes(&world, 8, 30)
+            .into_iter()
+            .map(|e| (world.clone(), e))
+            .collect();
+        let words = WordVectors::builtin();
+        let config = ModelConfig {
+            kind: ModelKind::Ours,
+            feature_dim: FEATURE_DIM,
+            word_dim: words.dim(),
         };
-        let start = LinearConfig::new(5, 4).init(&d);
-        let run = |mut net: Linear, optim: &mut ModuleOptimizer, steps: std::ops::Range<usize>| {
-            for k in steps {
-                // Inputs whose scale changes so that v_max differs from v at some steps.
-                let scale = if k % 3 == 0 { 2.0 } else { 0.3 };
-                let x = Tensor::<2>::ones([3, 5], &d).mul_scalar(scale * (k as f32 + 1.0));
-                let loss = net.forward(x).powf_scalar(2.0).sum();
-                let grads = GradientsParams::from_grads(loss.backward(), &net);
-                net = optim.step(1e-2, net, grads);
+        let encoder = shipped_encoder(&device);
+        let train = || {
+            let mut policy = Policy::new(config.clone(), 6, &ad);
+            let mut optim = Amsgrad::savn();
+            let mut cache = FeatureCache::new(encoder.clone(), device.clone());
+            let mut sampler = TrainingSampler::cycling(tasks.clone());
+            let mut rng = Rng::new(2);
+            for _ in 0..3 {
+                let (loss, tape, stats) =
+                    a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
+                policy = apply_update(
+                    policy,
+                    &mut optim,
+                    UpdateRule::Rounds,
+                    loss,
+                    tape,
+                    stats.episodes,
+                    1e-4,
+                )
+                .0;
             }
-            net
+            let bits: Vec<u32> = parameters(&policy)
+                .into_iter()
+                .flat_map(|(_, v)| v.into_iter().map(f32::to_bits))
+                .collect();
+            (bits, optim.to_bytes())
         };
-        let weights = |net: &Linear| to_vec(net.weight.val());
-        let (mut fused, mut reference) = (savn_adam(), burns());
-        let a = run(start.clone(), &mut fused, 0..12);
-        let b = run(start.clone(), &mut reference, 0..12);
-        let close = |x: &[f32], y: &[f32], what: &str| {
-            for (i, (p, q)) in x.iter().zip(y).enumerate() {
+        let (a, sa) = train();
+        let (b, sb) = train();
+        assert!(a == b, "two runs of one seed differ");
+        assert!(sa == sb, "their optimizer states differ");
+    }
+
+    /// Each step is clipped alone to the global norm bound, over every parameter of the step,
+    /// factored weights included; a step under the bound is left exactly as it was.
+    #[test]
+    fn each_episode_is_clipped_alone_to_the_global_norm() {
+        use burn::module::ParamId;
+        // Step 0: norm 5·60 = 300 over both parameters; step 1: norm 5·4 = 20.
+        let stacked = Gradient::Stacked {
+            values: vec![180.0, 0.0, 12.0, 0.0],
+            steps: 2,
+        };
+        // A 1×2 weight, one row per step: step 0's gradient (0, 240), step 1's (0, 16).
+        let factored = Gradient::Factored {
+            xt: vec![1.0, 1.0],
+            g: vec![0.0, 240.0, 0.0, 16.0],
+            offsets: vec![0, 1, 2],
+            d_in: 1,
+            d_out: 2,
+            scale: vec![1.0, 1.0],
+        };
+        let (a, b) = (ParamId::new(), ParamId::new());
+        let mut grads: RoundGradients = [(a, stacked), (b, factored)].into_iter().collect();
+        let norms = clip_each_step(&mut grads, 2);
+        assert!((norms[0] - 300.0).abs() < 1e-3 && (norms[1] - 20.0).abs() < 1e-4);
+        let norm_of = |k: usize| -> f32 {
+            grads
+                .values()
+                .map(|g| g.dense_step(k).iter().map(|v| v * v).sum::<f32>())
+                .sum::<f32>()
+                .sqrt()
+        };
+        assert!((norm_of(0) - MAX_GRAD_NORM).abs() < 1e-3, "{}", norm_of(0));
+        assert_eq!(grads[&a].dense_step(1), vec![12.0, 0.0]);
+        assert_eq!(grads[&b].dense_step(1), vec![0.0, 16.0]);
+    }
+
+    /// A round's per-episode gradients sum to its whole gradient (before clipping), on real
+    /// episodes where finished ones leave the batch.
+    #[test]
+    fn a_rounds_episode_gradients_sum_to_its_whole_gradient() {
+        let device = Device::flex();
+        let ad = device.clone().autodiff();
+        let world = Arc::new(World::generate(SceneId {
+            room: crate::catalog::RoomType::Kitchen,
+            index: 2,
+        }));
+        let tasks: Vec<(Arc<World>, Episode)> = scene_episodes(&world, 5, 20)
+            .into_iter()
+            .map(|e| (world.clone(), e))
+            .collect();
+        let words = WordVectors::builtin();
+        let config = ModelConfig {
+            kind: ModelKind::Ours,
+            feature_dim: FEATURE_DIM,
+            word_dim: words.dim(),
+        };
+        let policy = Policy::new(config, 4, &ad);
+        let mut cache = FeatureCache::new(shipped_encoder(&device), device.clone());
+        let run = |cache: &mut FeatureCache| {
+            let mut sampler = TrainingSampler::cycling(tasks.clone());
+            let mut rng = Rng::new(9);
+            a2c_loss(&policy, cache, &mut sampler, &words, &mut rng, 6, &ad)
+        };
+        let (loss, tape, stats) = run(&mut cache);
+        assert!(stats.steps > 6, "episodes of more than one step");
+        let mut raw = loss.backward();
+        let whole: HashMap<_, Vec<f32>> = tape
+            .gradients(&mut raw)
+            .into_iter()
+            .map(|g| match g {
+                TapedGradient::Matrix(id, t) => (id, to_vec(t.flatten::<1>(0, 1))),
+                TapedGradient::Vector(id, t) => (id, to_vec(t)),
+            })
+            .collect();
+        let (loss, tape, _) = run(&mut cache);
+        let mut raw = loss.backward();
+        let per_episode = tape.episode_gradients(&mut raw, 6);
+        assert_eq!(per_episode.len(), whole.len());
+        for (id, g) in per_episode {
+            let steps: Vec<Vec<f32>> = (0..6).map(|e| g.dense_step(e)).collect();
+            let w = &whole[&id];
+            let n = w.len();
+            let scale = w.iter().fold(1e-6f32, |m, x| m.max(x.abs()));
+            for i in 0..n {
+                let sum: f32 = steps.iter().map(|s| s[i]).sum();
                 assert!(
-                    (p - q).abs() <= 1e-5 * (1.0 + q.abs()),
-                    "{what} [{i}]: {p} vs {q}"
+                    (sum - w[i]).abs() <= 1e-4 * scale,
+                    "{id:?}[{i}]: {sum} vs {}",
+                    w[i]
                 );
             }
-        };
-        close(&weights(&a), &weights(&b), "fused vs burn");
-        assert_ne!(weights(&a), weights(&start), "the steps moved the weights");
-        // Six steps fused, then six by burn's Adam from the fused state, equal twelve fused.
-        let mut first = savn_adam();
-        let half = run(start.clone(), &mut first, 0..6);
-        let bytes = first.into_bytes().expect("optimizer state");
-        let mut second = burns()
-            .from_bytes(bytes)
-            .expect("burn's Adam loads the fused state");
-        let resumed = run(half, &mut second, 6..12);
-        close(
-            &weights(&resumed),
-            &weights(&a),
-            "resumed in burn's Adam vs fused",
-        );
+        }
     }
 
     fn shipped_encoder(device: &Device) -> Encoder {
@@ -654,7 +709,7 @@ mod tests {
         assert_eq!(parameters(&worker_copy(&policy)), before);
         let shared = std::sync::Mutex::new(A3cShared {
             policy: Some(policy),
-            optim: savn_adam(),
+            optim: Amsgrad::savn(),
             episodes: 0,
         });
         let stop = AtomicBool::new(false);
@@ -670,7 +725,12 @@ mod tests {
                 };
                 let (sender, shared, stop, ad, words) =
                     (sender.clone(), &shared, &stop, &ad, &words);
-                scope.spawn(move || a3c_worker(worker, shared, stop, sender, words, 1e-3, 0, ad));
+                let recipe = A3cRecipe {
+                    rule: UpdateRule::Rounds,
+                    lr: 1e-3,
+                    curriculum_until: 0,
+                };
+                scope.spawn(move || a3c_worker(worker, shared, stop, sender, words, &recipe, ad));
             }
             drop(sender);
             let got: Vec<A3cUpdate> = (0..6).map(|_| updates.recv().expect("an update")).collect();
@@ -758,7 +818,7 @@ mod tests {
             word_dim: words.dim(),
         };
         let mut policy = Policy::new(config, 1, &ad);
-        let mut optim = savn_adam();
+        let mut optim = Amsgrad::savn();
         let mut cache = FeatureCache::new(shipped_encoder(&device), device.clone());
         let mut sampler =
             TrainingSampler::cycling(tasks.iter().map(|e| (world.clone(), e.clone())).collect());
@@ -766,7 +826,7 @@ mod tests {
         for _ in 0..200 {
             let (loss, tape, _) =
                 a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-            policy = apply_update(policy, &mut optim, loss, tape, 5e-4).0;
+            policy = apply_update(policy, &mut optim, UpdateRule::Rounds, loss, tape, 12, 1e-4).0;
         }
         let episodes: Vec<Episode> = tasks
             .iter()

@@ -40,6 +40,9 @@ pub struct Manifest {
     pub sha256: String,
     /// SHA-256 of the encoder the policy reads (policy artifacts).
     pub encoder_sha256: Option<String>,
+    /// The encoder has the per-cell visibility head (encoders pretrained before it do not).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub encoder_visibility_head: bool,
 }
 
 pub fn sha256_hex(bytes: &[u8]) -> String {
@@ -62,6 +65,7 @@ impl Manifest {
             encoder_val: None,
             sha256: sha256_hex(bytes),
             encoder_sha256: None,
+            encoder_visibility_head: false,
         }
     }
 
@@ -168,7 +172,7 @@ pub fn load_encoder(manifest: &Manifest, bytes: &[u8], device: &Device) -> Resul
         ));
     }
     manifest.check_bytes(bytes)?;
-    Encoder::new(device)
+    Encoder::with_visibility_head(manifest.encoder_visibility_head, device)
         .try_load_record(record_of(bytes)?)
         .map_err(|e| format!("weights do not fit the encoder: {e}"))
 }

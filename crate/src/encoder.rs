@@ -25,6 +25,10 @@ pub struct Encoder {
     pub feat: Conv2d,
     /// 1×1 supervision head: class logits and depth per cell (used only in pretraining).
     pub head: Conv2d,
+    /// 1×1 head, per cell and class: the cell shows an instance of the class that is visible
+    /// by SAVN's rule (within 1 m, enough pixels) — the fact the Done decision rests on.
+    /// Absent in encoders pretrained before it (they load as they were).
+    pub visible: Option<Conv2d>,
 }
 
 fn conv(c_in: usize, c_out: usize, k: usize, stride: usize, device: &Device) -> Conv2d {
@@ -36,7 +40,13 @@ fn conv(c_in: usize, c_out: usize, k: usize, stride: usize, device: &Device) -> 
 }
 
 impl Encoder {
+    /// An encoder with the visibility head (what `train --stage encoder` pretrains).
     pub fn new(device: &Device) -> Encoder {
+        Encoder::with_visibility_head(true, device)
+    }
+
+    /// An encoder with or without the visibility head (an artifact's manifest says which).
+    pub fn with_visibility_head(visible: bool, device: &Device) -> Encoder {
         Encoder {
             c1: conv(3, 16, 3, 2, device),
             c2: conv(16, 32, 3, 2, device),
@@ -45,6 +55,7 @@ impl Encoder {
             c5: conv(128, 128, 3, 1, device),
             feat: conv(128, FEATURE_DIM, 1, 1, device),
             head: conv(FEATURE_DIM, ObjectClass::count() + 1, 1, 1, device),
+            visible: visible.then(|| conv(FEATURE_DIM, ObjectClass::count(), 1, 1, device)),
         }
     }
 
@@ -68,10 +79,24 @@ impl Encoder {
 
     /// Supervision outputs: class logits [N, 49, classes] and depth [N, 49].
     pub fn predict(&self, x: Tensor<4>) -> (Tensor<3>, Tensor<2>) {
+        let (logits, depth, _) = self.predict_all(x);
+        (logits, depth)
+    }
+
+    /// Every supervision output: class logits and depth as [`Encoder::predict`], and the
+    /// visibility head's logits [N, 49, classes] when the encoder has one.
+    pub fn predict_all(&self, x: Tensor<4>) -> (Tensor<3>, Tensor<2>, Option<Tensor<3>>) {
         let [n, _, _, _] = x.dims();
+        let cells = GRID_CELLS * GRID_CELLS;
+        let grid = self.grid(x);
+        let visible = self.visible.as_ref().map(|v| {
+            v.forward(grid.clone())
+                .reshape([n, ObjectClass::count(), cells])
+                .swap_dims(1, 2)
+        });
         let out = self
             .head
-            .forward(self.grid(x))
+            .forward(grid)
             .reshape([n, ObjectClass::count() + 1, GRID_CELLS * GRID_CELLS])
             .swap_dims(1, 2);
         let classes = ObjectClass::count();
@@ -79,7 +104,15 @@ impl Encoder {
         let depth = out
             .narrow(2, classes, 1)
             .reshape([n, GRID_CELLS * GRID_CELLS]);
-        (logits, depth)
+        (logits, depth, visible)
+    }
+
+    /// Per frame and class, the score the target-visibility probe ranks: the most confident
+    /// cell of the visibility head, or of the class head for an encoder without one [N, classes].
+    pub fn visibility_scores(&self, x: Tensor<4>) -> Tensor<2> {
+        let (logits, _, visible) = self.predict_all(x);
+        let [n, _, classes] = logits.dims();
+        visible.unwrap_or(logits).max_dim(1).reshape([n, classes])
     }
 
     /// Features of a batch of CHW frames given as one flat slice (`n` frames).
@@ -135,21 +168,44 @@ pub fn normalise_features(encoder: Encoder, frames: &[f32], n: usize, device: &D
     e.feat.weight = e.feat.weight.map(|w| w * out_scale);
     e.feat.bias = e.feat.bias.map(|b| b.map(|b| b * inv));
     let in_scale = r.reshape([1, FEATURE_DIM, 1, 1]);
-    e.head.weight = e.head.weight.map(|w| w * in_scale);
+    e.head.weight = e.head.weight.map(|w| w * in_scale.clone());
+    if let Some(v) = e.visible.as_mut() {
+        v.weight = v.weight.clone().map(|w| w * in_scale);
+    }
     e
 }
 
-/// Pretraining loss: BCE on per-cell class presence plus L1 on cell depth.
+/// Binary cross-entropy with logits, summed over classes and averaged over frames and cells
+/// (stable form: max(x, 0) − x·y + log(1 + e^−|x|)).
+fn bce_per_cell(logits: Tensor<3>, target: Tensor<3>) -> Tensor<1> {
+    let bce =
+        relu(logits.clone()) - logits.clone() * target + (logits.abs().neg().exp() + 1.0).log();
+    bce.mean() * ObjectClass::count() as f32
+}
+
+/// Weight of the depth term in [`supervision_loss`]: per-cell depth is what "within 1 m" is
+/// judged from, and at weight 1 the class term (47 BCEs) drowned it (depth MAE 0.42 m).
+pub const DEPTH_WEIGHT: f32 = 4.0;
+
+/// Pretraining loss: BCE on per-cell class presence plus `DEPTH_WEIGHT` × L1 on cell depth.
 pub fn supervision_loss(
     logits: Tensor<3>,
     depth: Tensor<2>,
     cover: Tensor<3>,
     depth_target: Tensor<2>,
 ) -> Tensor<1> {
-    // Stable BCE with logits: max(x, 0) - x y + log(1 + exp(-|x|)).
+    bce_per_cell(logits, cover) + (depth - depth_target).abs().mean() * DEPTH_WEIGHT
+}
+
+/// The visibility head's loss: BCE on "this cell shows an instance of the class that is visible
+/// by SAVN's rule". Positive cells are rare (a target within 1 m), so they weigh `POSITIVE_WEIGHT`
+/// times a negative one.
+pub fn visibility_loss(logits: Tensor<3>, visible: Tensor<3>) -> Tensor<1> {
+    const POSITIVE_WEIGHT: f32 = 4.0;
+    let weights = visible.clone() * (POSITIVE_WEIGHT - 1.0) + 1.0;
     let bce =
-        relu(logits.clone()) - logits.clone() * cover + (logits.abs().neg().exp() + 1.0).log();
-    bce.mean() * ObjectClass::count() as f32 + (depth - depth_target).abs().mean()
+        relu(logits.clone()) - logits.clone() * visible + (logits.abs().neg().exp() + 1.0).log();
+    (bce * weights).mean() * ObjectClass::count() as f32
 }
 
 #[cfg(test)]
@@ -172,9 +228,9 @@ mod tests {
                 &device,
             )
         };
-        let (logits, depth) = encoder.predict(x());
+        let (logits, depth, visible) = encoder.predict_all(x());
         let scaled = normalise_features(encoder, &frames, n, &device);
-        let (logits2, depth2) = scaled.predict(x());
+        let (logits2, depth2, visible2) = scaled.predict_all(x());
         let close = |a: Tensor<3>, b: Tensor<3>| {
             let (a, b) = (
                 a.into_data().try_to_vec::<f32>().unwrap(),
@@ -185,6 +241,10 @@ mod tests {
                 .all(|(x, y)| (x - y).abs() <= 1e-4 * (1.0 + x.abs()))
         };
         assert!(close(logits, logits2), "class predictions changed");
+        assert!(
+            close(visible.unwrap(), visible2.unwrap()),
+            "visibility predictions changed"
+        );
         assert!(
             close(depth.unsqueeze_dim(2), depth2.unsqueeze_dim(2)),
             "depth changed"

@@ -53,6 +53,8 @@ pub(crate) mod testutil {
 }
 #[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
 pub mod a2c;
+#[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
+pub mod amsgrad;
 #[cfg(feature = "learn")]
 pub mod artifacts;
 #[cfg(feature = "learn")]
@@ -63,7 +65,11 @@ pub mod live;
 pub mod model;
 pub mod observe;
 pub mod plot;
+#[cfg(feature = "learn")]
+pub mod probe;
 pub mod returns;
 #[cfg(feature = "learn")]
 pub mod rollout;
+#[cfg(feature = "learn")]
+pub mod tape;
 pub mod words;

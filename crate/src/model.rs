@@ -4,6 +4,7 @@
 
 use crate::rng::Rng;
 use crate::rules::Action;
+pub use crate::tape::InputTape;
 use burn::module::Param;
 use burn::prelude::*;
 use burn::tensor::activation::{relu, sigmoid, softmax};
@@ -157,6 +158,18 @@ impl Dense {
     pub fn forward<const D: usize>(&self, x: Tensor<D>) -> Tensor<D> {
         burn::tensor::module::linear(x, self.weight.val(), Some(self.bias.val()))
     }
+
+    /// [`Dense::forward`], through the tape when there is one.
+    pub fn forward_taped<const D: usize>(
+        &self,
+        x: Tensor<D>,
+        tape: &mut Option<&mut InputTape>,
+    ) -> Tensor<D> {
+        match tape {
+            Some(t) => t.linear(&self.weight, &self.bias, x),
+            None => self.forward(x),
+        }
+    }
 }
 
 /// Standard normal by Box–Muller from the portable stream.
@@ -194,7 +207,7 @@ impl LstmCell {
     }
 
     /// One step: (h, c) from input `x` [B, d_in] and the previous (h, c) [B, 512].
-    /// With a tape, the gradients of W_ih and W_hh are left to [`InputTape::weight_gradients`].
+    /// With a tape, the weights' gradients are left to the tape ([`InputTape`]).
     pub fn forward(
         &self,
         x: Tensor<2>,
@@ -202,27 +215,14 @@ impl LstmCell {
         c: Tensor<2>,
         tape: Option<&mut InputTape>,
     ) -> (Tensor<2>, Tensor<2>) {
-        let projected = match tape {
-            None => x.matmul(self.w_ih.val()) + h.matmul(self.w_hh.val()),
-            Some(tape) => {
-                let [b, _] = x.dims();
-                let (w_ih_t, w_hh_t) = tape
-                    .transposed
-                    .get_or_insert_with(|| {
-                        (
-                            contiguous_transpose(self.w_ih.val()),
-                            contiguous_transpose(self.w_hh.val()),
-                        )
-                    })
-                    .clone();
-                let probe = Tensor::<2>::zeros([b, 4 * HIDDEN], &x.device()).require_grad();
-                tape.inputs.push(x.clone().detach().inner());
-                tape.hidden.push(h.clone().detach().inner());
-                tape.probes.push(probe.clone());
-                x.matmul(w_ih_t.transpose()) + h.matmul(w_hh_t.transpose()) + probe
+        let gates = match tape {
+            None => {
+                x.matmul(self.w_ih.val())
+                    + h.matmul(self.w_hh.val())
+                    + self.bias.val().unsqueeze_dim(0)
             }
+            Some(tape) => tape.lstm_gates(&self.w_ih, &self.w_hh, &self.bias, x, h),
         };
-        let gates = projected + self.bias.val().unsqueeze_dim(0);
         let mut parts = gates.chunk(4, 1).into_iter();
         let (i, f, g, o) = (
             parts.next().unwrap(),
@@ -233,60 +233,6 @@ impl LstmCell {
         let c_next = sigmoid(f) * c + sigmoid(i) * g.tanh();
         let h_next = sigmoid(o) * c_next.clone().tanh();
         (h_next, c_next)
-    }
-}
-
-/// An untracked, contiguous copy of `wᵀ`: multiplying by its transposed view gives the same
-/// product as `w`, while backward's `dG · (wᵀ)ᵀ` reads contiguous memory (2× faster in flex).
-fn contiguous_transpose(w: Tensor<2>) -> Tensor<2> {
-    let device = w.device();
-    Tensor::from_data(w.inner().transpose().into_data(), &device)
-}
-
-/// The LSTM inputs of a whole BPTT rollout, kept so that the recurrent weights' gradients are
-/// one matmul each.
-///
-/// Why: W_ih is 3136 × 2048 (6.4M of ours' 7.5M parameters). Autodiff through per-step
-/// `x_t · W_ih` computes a full-size x_tᵀ·dG_t for every step with a 12-row inner dimension,
-/// and reads W_ih strided for dx; together they were two thirds of an update. With a tape, each
-/// step multiplies by untracked contiguous copies of W_ihᵀ and W_hhᵀ and adds a zero "probe"
-/// leaf; after backward the probes hold dG_t, and dW_ih = Xᵀ·dG, dW_hh = H_prevᵀ·dG over all
-/// steps at once — the same gradients (tested against plain autodiff), computed once.
-///
-/// (`Tensor::detach` keeps a leaf's `require_grad`, so a detached parameter still gets a full
-/// gradient computed and thrown away: untracked copies are built with `from_data`.)
-#[derive(Default)]
-pub struct InputTape {
-    transposed: Option<(Tensor<2>, Tensor<2>)>,
-    inputs: Vec<Tensor<2>>,
-    hidden: Vec<Tensor<2>>,
-    probes: Vec<Tensor<2>>,
-}
-
-impl InputTape {
-    /// (dW_ih, dW_hh) = (Σ_t x_tᵀ·dG_t, Σ_t h_{t-1}ᵀ·dG_t), taking each probe's gradient out of
-    /// `grads`; `None` when the tape is empty or no probe received a gradient.
-    pub fn weight_gradients(
-        self,
-        grads: &mut burn::tensor::Gradients,
-    ) -> Option<(Tensor<2>, Tensor<2>)> {
-        let mut xs = Vec::new();
-        let mut hs = Vec::new();
-        let mut dgs = Vec::new();
-        for ((x, h), probe) in self.inputs.into_iter().zip(self.hidden).zip(self.probes) {
-            if let Some(dg) = probe.grad_remove(grads) {
-                xs.push(x);
-                hs.push(h);
-                dgs.push(dg);
-            }
-        }
-        if xs.is_empty() {
-            return None;
-        }
-        let dg = Tensor::cat(dgs, 0);
-        let d_ih = Tensor::cat(xs, 0).transpose().matmul(dg.clone());
-        let d_hh = Tensor::cat(hs, 0).transpose().matmul(dg);
-        Some((d_ih, d_hh))
     }
 }
 
@@ -547,20 +493,22 @@ impl Policy {
         mut dropout_rng: Option<&mut Rng>,
         tape: Option<&mut InputTape>,
     ) -> StepOutput {
+        let mut tape = tape;
         let [b, _, _] = features.dims();
         let device = features.device();
         let (x, maps) = if let Some(att) = &self.attention {
-            let s = att.w_v.forward(features);
+            let s = att.w_v.forward_taped(features, &mut tape);
             let s_hat = dropout(l2_normalise(s.clone()), dropout_rng.as_deref_mut());
-            let potential = |w: &Option<Dense>, q: Tensor<2>| {
-                w.as_ref()
-                    .map(|w| cosine_potential(s_hat.clone(), l2_normalise(w.forward(q))))
+            let mut potential = |w: &Option<Dense>, q: Tensor<2>| {
+                w.as_ref().map(|w| {
+                    cosine_potential(s_hat.clone(), l2_normalise(w.forward_taped(q, &mut tape)))
+                })
             };
             let phi_g = potential(&att.w_g, words);
             let phi_a = potential(&att.w_a, state.prev_probs.clone());
             let phi_m = potential(&att.w_m, state.h.clone());
             let beta = match &att.w_beta {
-                Some(w) => w.forward(state.h.clone()),
+                Some(w) => w.forward_taped(state.h.clone(), &mut tape),
                 None => Tensor::ones([b, 3], &device),
             };
             let p = fused_attention([phi_g.clone(), phi_a.clone(), phi_m.clone()], beta.clone());
@@ -594,18 +542,24 @@ impl Policy {
             )
         } else if let Some(base) = &self.baseline {
             let v = dropout(
-                relu(base.conv1.forward(features)),
+                relu(base.conv1.forward_taped(features, &mut tape)),
                 dropout_rng.as_deref_mut(),
             );
-            let w = relu(base.word.forward(words))
+            let w = relu(base.word.forward_taped(words, &mut tape))
                 .unsqueeze_dim::<3>(1)
                 .repeat_dim(1, CELLS);
-            let a = relu(base.action.forward(state.prev_probs.clone()))
-                .unsqueeze_dim::<3>(1)
-                .repeat_dim(1, CELLS);
+            let a = relu(
+                base.action
+                    .forward_taped(state.prev_probs.clone(), &mut tape),
+            )
+            .unsqueeze_dim::<3>(1)
+            .repeat_dim(1, CELLS);
             let joint = Tensor::cat(vec![v, w, a], 2);
-            let x = dropout(relu(base.conv2.forward(joint)), dropout_rng.as_deref_mut())
-                .reshape([b, CELLS * 64]);
+            let x = dropout(
+                relu(base.conv2.forward_taped(joint, &mut tape)),
+                dropout_rng.as_deref_mut(),
+            )
+            .reshape([b, CELLS * 64]);
             let uniform = Tensor::ones([b, CELLS], &device) / CELLS as f32;
             (
                 x,
@@ -619,11 +573,13 @@ impl Policy {
             )
         } else {
             let mha = self.mha.as_ref().expect("one embedding per policy");
-            self.mha_embed(mha, features, words, state, dropout_rng)
+            self.mha_embed(mha, features, words, state, dropout_rng, &mut tape)
         };
-        let (h, c) = self.lstm.forward(x, state.h.clone(), state.c.clone(), tape);
-        let logits = self.actor.forward(h.clone());
-        let value = self.critic.forward(h.clone());
+        let (h, c) = self
+            .lstm
+            .forward(x, state.h.clone(), state.c.clone(), tape.as_deref_mut());
+        let logits = self.actor.forward_taped(h.clone(), &mut tape);
+        let value = self.critic.forward_taped(h.clone(), &mut tape);
         let probs = softmax(logits.clone(), 1);
         StepOutput {
             logits,
@@ -647,24 +603,27 @@ impl Policy {
         words: Tensor<2>,
         state: &Recurrent,
         dropout_rng: Option<&mut Rng>,
+        tape: &mut Option<&mut InputTape>,
     ) -> (Tensor<2>, AttentionMaps) {
         let [b, n, _] = features.dims();
-        let s = dropout(relu(mha.w_v.forward(features)), dropout_rng);
+        let s = dropout(relu(mha.w_v.forward_taped(features, tape)), dropout_rng);
         let queries = Tensor::cat(
             vec![
-                mha.w_g.forward(words).unsqueeze_dim::<3>(1),
+                mha.w_g.forward_taped(words, tape).unsqueeze_dim::<3>(1),
                 mha.w_a
-                    .forward(state.prev_probs.clone())
+                    .forward_taped(state.prev_probs.clone(), tape)
                     .unsqueeze_dim::<3>(1),
-                mha.w_m.forward(state.h.clone()).unsqueeze_dim::<3>(1),
+                mha.w_m
+                    .forward_taped(state.h.clone(), tape)
+                    .unsqueeze_dim::<3>(1),
             ],
             1,
         );
         let hd = EMBED / MHA_HEADS;
         let split = |t: Tensor<3>, len: usize| t.reshape([b, len, MHA_HEADS, hd]).swap_dims(1, 2);
-        let q = split(mha.q.forward(queries), 3);
-        let k = split(mha.k.forward(s.clone()), n);
-        let v = split(mha.v.forward(s), n);
+        let q = split(mha.q.forward_taped(queries, tape), 3);
+        let k = split(mha.k.forward_taped(s.clone(), tape), n);
+        let v = split(mha.v.forward_taped(s, tape), n);
         let scores = q.matmul(k.swap_dims(2, 3)) / (hd as f32).sqrt();
         let weights = softmax(scores, 3); // [B, heads, 3, 49]
         let attended = weights
@@ -672,7 +631,11 @@ impl Policy {
             .matmul(v)
             .swap_dims(1, 2)
             .reshape([b, 3, EMBED]);
-        let x = mha.out.forward(attended).mean_dim(1).reshape([b, EMBED]);
+        let x = mha
+            .out
+            .forward_taped(attended, tape)
+            .mean_dim(1)
+            .reshape([b, EMBED]);
         let per_query = weights.mean_dim(1).reshape([b, 3, n]);
         let pick = |k: usize| per_query.clone().narrow(1, k, 1).reshape([b, n]);
         let p = per_query.clone().mean_dim(1).reshape([b, n]);
@@ -698,7 +661,9 @@ pub fn parameter_count<M: Module>(m: &M) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use burn::module::ModuleVisitor;
+    use crate::tape::TapedGradient;
+    use burn::module::{ModuleVisitor, ParamId};
+    use std::collections::HashMap;
 
     const DV: usize = 8;
     const DW: usize = 5;
@@ -1031,12 +996,20 @@ mod tests {
         }
     }
 
-    /// A BPTT loss over 4 steps, with or without the input tape; dropout seeded identically.
-    fn rollout_loss(p: &Policy, d: &Device, tape: Option<&mut InputTape>) -> Tensor<1> {
+    /// A BPTT loss over 4 steps of 3 rows, with or without the tape; dropout seeded
+    /// identically. Row r's terms are weighted by `weights[r]`, so a one-hot weight gives that
+    /// row's (episode's) own loss.
+    fn rollout_loss(
+        p: &Policy,
+        d: &Device,
+        weights: [f32; 3],
+        tape: Option<&mut InputTape>,
+    ) -> Tensor<1> {
         let mut rng = Rng::new(7);
         let mut st = Recurrent::zeros(3, d);
         let mut loss: Option<Tensor<1>> = None;
         let mut tape = tape;
+        let w = Tensor::<2>::from_data(TensorData::new(weights.to_vec(), [3, 1]), d);
         for t in 0..4 {
             let out = p.step_taped(
                 random([3, CELLS, DV], 40 + t, d),
@@ -1045,8 +1018,10 @@ mod tests {
                 Some(&mut rng),
                 tape.as_deref_mut(),
             );
-            let term = out.logits.clone().narrow(1, t as usize, 1).sum() * 3.0
-                + out.value.clone().powf_scalar(2.0).sum();
+            let term = ((out.logits.clone().narrow(1, t as usize, 1) * 3.0
+                + out.value.clone().powf_scalar(2.0))
+                * w.clone())
+            .sum();
             loss = Some(match loss {
                 Some(l) => l + term,
                 None => term,
@@ -1056,53 +1031,101 @@ mod tests {
         loss.unwrap()
     }
 
+    /// Every parameter's gradient, flattened, by id.
+    fn plain_gradients(p: &Policy, loss: Tensor<1>) -> HashMap<ParamId, Vec<f32>> {
+        struct Collect<'a> {
+            grads: &'a burn::optim::GradientsParams,
+            out: HashMap<ParamId, Vec<f32>>,
+        }
+        impl ModuleVisitor for Collect<'_> {
+            fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+                let g = self.grads.get::<D>(p.id).expect("plain gradient");
+                self.out.insert(p.id, flat(g));
+            }
+        }
+        let grads = burn::optim::GradientsParams::from_grads(loss.backward(), p);
+        let mut c = Collect {
+            grads: &grads,
+            out: HashMap::new(),
+        };
+        p.visit(&mut c);
+        c.out
+    }
+
+    fn flat<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+        t.into_data()
+            .convert::<f32>()
+            .try_into_vec::<f32>()
+            .unwrap()
+    }
+
+    fn taped_flat(g: TapedGradient) -> (ParamId, Vec<f32>) {
+        match g {
+            TapedGradient::Matrix(id, t) => (id, flat(t)),
+            TapedGradient::Vector(id, t) => (id, flat(t)),
+        }
+    }
+
+    /// The largest difference of `b` from `a`, relative to `a`'s largest magnitude.
+    fn relative_difference(a: &[f32], b: &[f32]) -> f32 {
+        assert_eq!(a.len(), b.len());
+        let scale = a.iter().fold(1e-6f32, |m, x| m.max(x.abs()));
+        a.iter()
+            .zip(b)
+            .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()))
+            / scale
+    }
+
     #[test]
     fn taped_gradients_equal_plain_autodiff() {
         let d = device().autodiff();
-        for kind in [ModelKind::Ours, ModelKind::Baseline, ModelKind::Concat] {
+        for kind in ModelKind::ALL {
             let p = policy(kind, &d);
-            let plain =
-                burn::optim::GradientsParams::from_grads(rollout_loss(&p, &d, None).backward(), &p);
+            let plain = plain_gradients(&p, rollout_loss(&p, &d, [1.0; 3], None));
             let mut tape = InputTape::default();
-            let mut raw = rollout_loss(&p, &d, Some(&mut tape)).backward();
-            let (w_ih, w_hh) = tape
-                .weight_gradients(&mut raw)
-                .expect("probes received gradients");
-            let mut taped = burn::optim::GradientsParams::from_grads(raw, &p);
-            assert!(
-                taped.get::<2>(p.lstm.w_ih.id).is_none()
-                    && taped.get::<2>(p.lstm.w_hh.id).is_none(),
-                "the recurrent weights are untracked under a tape"
+            let mut raw = rollout_loss(&p, &d, [1.0; 3], Some(&mut tape)).backward();
+            let taped: HashMap<ParamId, Vec<f32>> = tape
+                .gradients(&mut raw)
+                .into_iter()
+                .map(taped_flat)
+                .collect();
+            let untracked = burn::optim::GradientsParams::from_grads(raw, &p);
+            assert_eq!(
+                untracked.len(),
+                0,
+                "every parameter is untracked under a tape"
             );
-            taped.register(p.lstm.w_ih.id, w_ih);
-            taped.register(p.lstm.w_hh.id, w_hh);
             assert_eq!(plain.len(), taped.len(), "{}", kind.name());
-            struct Compare<'a> {
-                a: &'a burn::optim::GradientsParams,
-                b: &'a burn::optim::GradientsParams,
-                worst: f32,
+            for (id, a) in &plain {
+                let diff = relative_difference(a, &taped[id]);
+                assert!(diff < 1e-4, "{}: {id:?} differs by {diff}", kind.name());
             }
-            impl ModuleVisitor for Compare<'_> {
-                fn visit_float<const D: usize>(&mut self, p: &burn::module::Param<Tensor<D>>) {
-                    let a = self.a.get::<D>(p.id).expect("plain gradient");
-                    let b = self.b.get::<D>(p.id).expect("taped gradient");
-                    let scale = a.clone().abs().max().into_scalar::<f32>().max(1e-6);
-                    let diff = (a - b).abs().max().into_scalar::<f32>() / scale;
-                    self.worst = self.worst.max(diff);
+        }
+    }
+
+    /// The tape's per-episode gradients equal each episode's own loss differentiated alone.
+    #[test]
+    fn per_episode_gradients_equal_each_episodes_own_autodiff() {
+        let d = device().autodiff();
+        for kind in [ModelKind::Ours, ModelKind::Baseline, ModelKind::Mha] {
+            let p = policy(kind, &d);
+            let mut tape = InputTape::default();
+            let mut raw = rollout_loss(&p, &d, [1.0; 3], Some(&mut tape)).backward();
+            let stacked = tape.episode_gradients(&mut raw, 3);
+            for e in 0..3 {
+                let mut one_hot = [0.0; 3];
+                one_hot[e] = 1.0;
+                let own = plain_gradients(&p, rollout_loss(&p, &d, one_hot, None));
+                assert_eq!(own.len(), stacked.len());
+                for (id, a) in &own {
+                    let diff = relative_difference(a, &stacked[id].dense_step(e));
+                    assert!(
+                        diff < 1e-4,
+                        "{} episode {e}: {id:?} differs by {diff}",
+                        kind.name()
+                    );
                 }
             }
-            let mut cmp = Compare {
-                a: &plain,
-                b: &taped,
-                worst: 0.0,
-            };
-            p.visit(&mut cmp);
-            assert!(
-                cmp.worst < 1e-4,
-                "{}: relative gradient difference {}",
-                kind.name(),
-                cmp.worst
-            );
         }
     }
 

@@ -56,10 +56,66 @@ pub fn cell_labels(scene: &Scene, frame: &Frame) -> (Vec<f32>, Vec<f32>) {
     (cover, depth)
 }
 
+/// Per-cell visibility labels of a frame [49 × classes]: 1 where the cell shows a pixel of one of
+/// the `visible` instances (those visible from the frame's pose by SAVN's rule, as the pose
+/// graph lists them), for that instance's class.
+pub fn visibility_labels(scene: &Scene, frame: &Frame, visible: &[u16]) -> Vec<f32> {
+    let classes = ObjectClass::count();
+    let mut out = vec![0.0f32; GRID_CELLS * GRID_CELLS * classes];
+    if visible.is_empty() {
+        return out;
+    }
+    for y in 0..OBS_SIZE {
+        for x in 0..OBS_SIZE {
+            let id = frame.instance[y * OBS_SIZE + x];
+            if visible.contains(&id) {
+                if let Some(inst) = scene.instance(id) {
+                    let cell = (y / CELL_PIXELS) * GRID_CELLS + x / CELL_PIXELS;
+                    out[cell * classes + inst.class.id()] = 1.0;
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::scene::Split;
+
+    /// Visibility labels: some cell is marked for a class exactly when the pose graph says an
+    /// instance of it is visible from the state, and only cells the class covers are marked.
+    #[test]
+    fn visibility_labels_agree_with_the_pose_graph() {
+        let w = &crate::testutil::worlds(Split::Test)[0];
+        let classes = ObjectClass::count();
+        let mut frame = Frame::default();
+        let mut checked = 0;
+        for s in (0..w.state_count() as u32)
+            .filter(|&s| !w.visible(s).is_empty())
+            .take(12)
+        {
+            observation_chw(&w.scene, w.pose(s), &mut frame);
+            let labels = visibility_labels(&w.scene, &frame, w.visible(s));
+            let (cover, _) = cell_labels(&w.scene, &frame);
+            for (l, c) in labels.iter().zip(&cover) {
+                assert!(
+                    *l <= *c,
+                    "a visibility label on a cell the class does not cover"
+                );
+            }
+            for &class in w.scene.id.room.targets() {
+                let marked = (0..GRID_CELLS * GRID_CELLS)
+                    .any(|cell| labels[cell * classes + class.id()] == 1.0);
+                assert_eq!(marked, w.sees(s, class), "state {s}, {}", class.name());
+                checked += 1;
+            }
+        }
+        assert!(checked > 0);
+        let none = visibility_labels(&w.scene, &frame, &[]);
+        assert!(none.iter().all(|&v| v == 0.0));
+    }
 
     #[test]
     fn labels_mark_each_class_a_cell_shows() {

@@ -1,4 +1,7 @@
-//! Small SVG line plots (learning curves), written by hand so they need no plotting crate.
+//! Small line plots (learning curves), SVG or raster, written by hand so they need no plotting
+//! crate.
+
+use crate::image::Image;
 
 /// Learning curve from a training JSONL log: running training Success (mean over 50 updates) and
 /// validation Success against episodes.
@@ -130,6 +133,96 @@ pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> 
     svg + "</svg>\n"
 }
 
+/// Validation points (training minutes, Success) of a training JSONL log (`elapsed_s` of each
+/// line that has `val_success`).
+pub fn validation_points_by_minutes(jsonl: &str) -> Vec<(f64, f64)> {
+    jsonl
+        .lines()
+        .filter_map(|line| serde_json::from_str::<serde_json::Value>(line).ok())
+        .filter_map(|v| Some((v["elapsed_s"].as_f64()? / 60.0, v["val_success"].as_f64()?)))
+        .collect()
+}
+
+fn hex_colour(c: &str) -> [u8; 3] {
+    let v = u32::from_str_radix(c.trim_start_matches('#'), 16).unwrap_or(0);
+    [(v >> 16) as u8, (v >> 8) as u8, v as u8]
+}
+
+/// [`line_plot`] as a raster image (for PNG files): the same axes, gridlines, legend and
+/// colours, with the 5×7 font. Each point is marked with a small square.
+pub fn line_plot_image(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Image {
+    let (w, h, ml, mr, mt, mb) = (900i64, 540i64, 70i64, 24i64, 68i64, 60i64);
+    let xmax = series
+        .iter()
+        .flat_map(|s| s.2.iter().map(|p| p.0))
+        .fold(1.0f64, f64::max);
+    let ymax = (series
+        .iter()
+        .flat_map(|s| s.2.iter().map(|p| p.1))
+        .fold(10.0f64, f64::max)
+        / 5.0)
+        .ceil()
+        * 5.0;
+    let px = |x: f64| (ml as f64 + (w - ml - mr) as f64 * x / xmax) as f32;
+    let py = |y: f64| (h as f64 - mb as f64 - (h - mt - mb) as f64 * y / ymax) as f32;
+    let (black, grey) = ([0, 0, 0], [221, 221, 221]);
+    let mut img = Image::new(w as usize, h as usize, [255, 255, 255]);
+    let tw = Image::text_width(title, 2);
+    img.text((w - tw) / 2, 14, title, 2, black);
+    for k in 0..=5 {
+        let y = ymax * k as f64 / 5.0;
+        img.line(ml as f32, py(y), (w - mr) as f32, py(y), 1, grey);
+        let label = format!("{y:.0}");
+        img.text(
+            ml - 8 - Image::text_width(&label, 2),
+            py(y) as i64 - 7,
+            &label,
+            2,
+            black,
+        );
+        let x = xmax * k as f64 / 5.0;
+        let label = format!("{x:.0}");
+        let lw = Image::text_width(&label, 2);
+        img.text(px(x) as i64 - lw / 2, h - mb + 10, &label, 2, black);
+    }
+    img.line(ml as f32, py(0.0), (w - mr) as f32, py(0.0), 1, black);
+    img.line(ml as f32, py(0.0), ml as f32, py(ymax), 1, black);
+    let xw = Image::text_width(xlabel, 2);
+    img.text((w - xw) / 2, h - 24, xlabel, 2, black);
+    img.text(8, mt - 24, ylabel, 2, black);
+    for (k, (name, colour, pts)) in series.iter().enumerate() {
+        let c = hex_colour(colour);
+        for pair in pts.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            img.line(px(a.0), py(a.1), px(b.0), py(b.1), 2, c);
+        }
+        for &(x, y) in pts.iter() {
+            let (cx, cy) = (px(x) as i64, py(y) as i64);
+            img.fill_rect(cx - 3, cy - 3, cx + 4, cy + 4, c);
+        }
+        let ly = mt + 10 + 22 * k as i64;
+        img.fill_rect(ml + 12, ly, ml + 40, ly + 4, c);
+        img.text(ml + 48, ly - 5, name, 2, black);
+    }
+    img
+}
+
+/// Validation Success against training minutes for several runs on one raster chart: `runs`
+/// are (label, JSONL log) pairs.
+pub fn validation_by_minutes_image(title: &str, runs: &[(String, String)]) -> Image {
+    let points: Vec<Vec<(f64, f64)>> = runs
+        .iter()
+        .map(|(_, log)| validation_points_by_minutes(log))
+        .collect();
+    let series: Vec<Series> = runs
+        .iter()
+        .zip(&points)
+        .enumerate()
+        .map(|(k, ((label, _), pts))| (label.as_str(), PALETTE[k % PALETTE.len()], pts.as_slice()))
+        .collect();
+    line_plot_image(title, "training minutes", "validation Success (%)", &series)
+}
+
 fn xml(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -164,6 +257,25 @@ mod tests {
         assert_eq!(svg.matches("<polyline").count(), 2);
         assert!(svg.contains("ours s1") && svg.contains("baseline s1"));
         assert!(svg.contains(PALETTE[0]) && svg.contains(PALETTE[1]));
+    }
+
+    #[test]
+    fn the_minutes_chart_reads_elapsed_time_and_draws_each_run_in_its_colour() {
+        let a = "{\"episodes\":12,\"elapsed_s\":30.0}\n{\"episodes\":24,\"elapsed_s\":120.0,\"val_success\":15.0}\n{\"episodes\":36,\"elapsed_s\":600.0,\"val_success\":20.0}\n";
+        let b = "{\"episodes\":24,\"elapsed_s\":300.0,\"val_success\":5.0}\n";
+        assert_eq!(validation_points_by_minutes(a), [(2.0, 15.0), (10.0, 20.0)]);
+        let img =
+            validation_by_minutes_image("v", &[("a".into(), a.into()), ("b".into(), b.into())]);
+        let count = |c: [u8; 3]| img.rgb.chunks(3).filter(|p| *p == c).count();
+        assert!(
+            count(hex_colour(PALETTE[0])) > 100,
+            "run a's line and points"
+        );
+        assert!(
+            count(hex_colour(PALETTE[1])) > 40,
+            "run b's point and legend"
+        );
+        assert_eq!(&img.to_png()[1..4], b"PNG");
     }
 
     #[test]

@@ -3,8 +3,9 @@
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use clap::Parser;
-use spatial_nav::a2c::{a2c_loss, apply_update, backend_device, savn_adam, synthetic_loss};
+use spatial_nav::a2c::{a2c_loss, apply_update, backend_device, synthetic_loss, UpdateRule};
 use spatial_nav::agents::OracleAgent;
+use spatial_nav::amsgrad::Amsgrad;
 use spatial_nav::checksum::{checksum_poses, checksum_worlds, render_checksum};
 use spatial_nav::encoder::{Encoder, FEATURE_DIM};
 use spatial_nav::env::{Env, EnvConfig};
@@ -107,18 +108,22 @@ fn learning_figures(
         word_dim: words.dim(),
     };
     let mut policy = Policy::new(config, 1, &ad);
-    let mut optim = savn_adam();
+    let mut optim = Amsgrad::savn();
     let mut rng = Rng::new(3);
-    let mut times = Vec::new();
-    for k in 0..6 {
-        let t = Instant::now();
-        let (loss, tape) = synthetic_loss(&policy, 12, 30, words.dim(), &mut rng, &ad);
-        policy = apply_update(policy, &mut optim, loss, tape, 1e-4).0;
-        if k > 0 {
-            times.push(t.elapsed().as_secs_f64() * 1000.0);
+    // A synthetic full-length update (12 × 30) under each rule.
+    let mut update_ms = Vec::new();
+    for rule in [UpdateRule::Mean, UpdateRule::Rounds] {
+        let mut times = Vec::new();
+        for k in 0..6 {
+            let t = Instant::now();
+            let (loss, tape) = synthetic_loss(&policy, 12, 30, words.dim(), &mut rng, &ad);
+            policy = apply_update(policy, &mut optim, rule, loss, tape, 12, 1e-4).0;
+            if k > 0 {
+                times.push(t.elapsed().as_secs_f64() * 1000.0);
+            }
         }
+        update_ms.push(median(times));
     }
-    let update_ms = median(times);
     // End to end: real episodes on 8 training scenes with a fresh encoder (features cached).
     let train_ids: Vec<SceneId> = SceneId::all_in(Split::Train)
         .into_iter()
@@ -128,30 +133,37 @@ fn learning_figures(
         .iter()
         .map(|&id| Arc::new(World::generate(id)))
         .collect();
-    let mut sampler = TrainingSampler::new(train_worlds.clone(), 5);
     let fresh_encoder = Encoder::new(&device);
-    let mut cache = FeatureCache::new(fresh_encoder.clone(), device.clone());
-    for _ in 0..5 {
-        let (loss, tape, _) =
-            a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-        policy = apply_update(policy, &mut optim, loss, tape, 1e-4).0;
+    // Each rule from the same policy, episode stream and empty feature cache, 5 rounds of
+    // warm-up, then 15 timed ones.
+    let mut train_steps_per_s = Vec::new();
+    for rule in [UpdateRule::Mean, UpdateRule::Rounds] {
+        let mut sampler = TrainingSampler::new(train_worlds.clone(), 5);
+        let mut cache = FeatureCache::new(fresh_encoder.clone(), device.clone());
+        let mut rng = Rng::new(4);
+        let mut optim = Amsgrad::savn();
+        let mut p = policy.clone();
+        for _ in 0..5 {
+            let (loss, tape, _) = a2c_loss(&p, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
+            p = apply_update(p, &mut optim, rule, loss, tape, 12, 1e-4).0;
+        }
+        let t = Instant::now();
+        let mut steps = 0;
+        for _ in 0..15 {
+            let (loss, tape, stats) =
+                a2c_loss(&p, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
+            p = apply_update(p, &mut optim, rule, loss, tape, 12, 1e-4).0;
+            steps += stats.steps;
+        }
+        train_steps_per_s.push(steps as f64 / t.elapsed().as_secs_f64());
     }
-    let t = Instant::now();
-    let mut steps = 0;
-    for _ in 0..15 {
-        let (loss, tape, stats) =
-            a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-        policy = apply_update(policy, &mut optim, loss, tape, 1e-4).0;
-        steps += stats.steps;
-    }
-    let train_steps_per_s = steps as f64 / t.elapsed().as_secs_f64();
     // The same end to end with A3C: 2 asynchronous workers of 6 episodes each (one per core).
     let a3c_steps_per_s = {
-        use spatial_nav::a2c::{a3c_worker, A3cShared, A3cWorker};
+        use spatial_nav::a2c::{a3c_worker, A3cRecipe, A3cShared, A3cWorker};
         use std::sync::atomic::{AtomicBool, Ordering};
         let shared = std::sync::Mutex::new(A3cShared {
             policy: Some(policy.clone()),
-            optim: savn_adam(),
+            optim: Amsgrad::savn(),
             episodes: 0,
         });
         let stop = AtomicBool::new(false);
@@ -166,7 +178,12 @@ fn learning_figures(
                 };
                 let (sender, shared, stop, ad, words) =
                     (sender.clone(), &shared, &stop, &ad, &words);
-                scope.spawn(move || a3c_worker(worker, shared, stop, sender, words, 1e-4, 0, ad));
+                let recipe = A3cRecipe {
+                    rule: UpdateRule::Mean,
+                    lr: 1e-4,
+                    curriculum_until: 0,
+                };
+                scope.spawn(move || a3c_worker(worker, shared, stop, sender, words, &recipe, ad));
             }
             drop(sender);
             // Warm-up (each worker fills its own feature cache), then 30 timed updates.
@@ -225,17 +242,30 @@ fn learning_figures(
     // at it: an upper bound, since it counts only the LSTM and no other work.
     let gemm_big = gemm_gflops(2048, 2048, 2048, 5, &device);
     let gemm_step = gemm_gflops(12, kind.lstm_input(), 2048, 21, &device);
+    // The LSTM's per-step product [m × d_in]·[d_in × 2048] at 1, 12 and 72 rows: its time is
+    // nearly flat in m while W_ih streams from memory (the machine's memory floor).
+    let lstm_ms = |m: usize| {
+        let gflops = gemm_gflops(m, kind.lstm_input(), 2048, 21, &device);
+        2.0 * (m * kind.lstm_input() * 2048) as f64 / (gflops * 1e9) * 1e3
+    };
+    let lstm_products: Vec<(usize, f64)> = [1, 12, 72].map(|m| (m, lstm_ms(m))).into();
     let ceiling = gemm_big * 1e9 / kind.lstm_training_flops_per_step();
     let p = |s: &str| format!("{s}_{backend}");
-    vec![
+    let mut figures = vec![
         (p("gemm_gflops_2048"), gemm_big),
         (p("gemm_gflops_12_rows"), gemm_step),
         (p("train_env_steps_per_s_ceiling"), ceiling),
-        (p("a2c_update_ms"), update_ms),
-        (p("train_env_steps_per_s"), train_steps_per_s),
+        (p("a2c_update_ms"), update_ms[0]),
+        (p("a2c_update_ms_rounds"), update_ms[1]),
+        (p("train_env_steps_per_s"), train_steps_per_s[0]),
+        (p("train_env_steps_per_s_rounds"), train_steps_per_s[1]),
         (p("train_env_steps_per_s_a3c_2x6"), a3c_steps_per_s),
         (p("policy_step_ms"), median(times)),
-    ]
+    ];
+    for (m, ms) in lstm_products {
+        figures.push((p(&format!("lstm_product_ms_m{m}")), ms));
+    }
+    figures
 }
 
 fn main() {

@@ -73,6 +73,24 @@ struct Args {
     /// <system>-s<seed>/run/log.jsonl) into this SVG.
     #[arg(long, value_name = "SVG", requires = "tables")]
     curves: Option<PathBuf>,
+    /// Draw the validation Success of the --log runs against training minutes into this PNG
+    /// and exit (docs/TRAINING.md's comparison of update rules).
+    #[arg(long, value_name = "PNG", requires = "log")]
+    minutes_chart: Option<PathBuf>,
+    /// With --minutes-chart: a run's training log as LABEL=PATH/log.jsonl (repeat per run).
+    #[arg(long, value_name = "LABEL=LOG")]
+    log: Vec<String>,
+    /// Score the frozen encoder ENCODER.json (with its .bpk beside it) on every --stride-th state
+    /// of the 20 validation scenes: target-visibility ROC AUC (mean and per target) and depth
+    /// MAE; print them, write them to --json, and exit.
+    #[arg(long, value_name = "ENCODER.json")]
+    probe_encoder: Option<PathBuf>,
+    /// With --probe-encoder: score every N-th state of each validation scene.
+    #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u32).range(1..))]
+    stride: u32,
+    /// Title of --minutes-chart.
+    #[arg(long, default_value = "Validation Success against training minutes")]
+    title: String,
 }
 
 fn main() {
@@ -236,7 +254,64 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<(RunResult, Option<PathB
     Ok(runs)
 }
 
+/// The chart of `--minutes-chart`: each `LABEL=LOG` run's validation Success by minutes.
+fn minutes_chart(out: &std::path::Path, logs: &[String], title: &str) -> Result<(), String> {
+    let mut runs = Vec::new();
+    for spec in logs {
+        let (label, path) = spec
+            .split_once('=')
+            .ok_or_else(|| format!("--log wants LABEL=PATH, not '{spec}'"))?;
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+        if spatial_nav::plot::validation_points_by_minutes(&text).is_empty() {
+            return Err(format!("{path} has no validation lines with elapsed_s"));
+        }
+        runs.push((label.to_string(), text));
+    }
+    let img = spatial_nav::plot::validation_by_minutes_image(title, &runs);
+    std::fs::write(out, img.to_png())
+        .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// `--probe-encoder`: the encoder's figures on the validation scenes.
+fn probe(args: &Args, manifest_path: &std::path::Path) -> Result<(), String> {
+    let text = std::fs::read_to_string(manifest_path)
+        .map_err(|e| format!("cannot read {}: {e}", manifest_path.display()))?;
+    let m = spatial_nav::artifacts::Manifest::from_json(&text)?;
+    let bpk = manifest_path.with_extension("bpk");
+    let bytes = std::fs::read(&bpk).map_err(|e| format!("cannot read {}: {e}", bpk.display()))?;
+    let device = spatial_nav::a2c::backend_device(&args.backend)?;
+    let encoder = spatial_nav::artifacts::load_encoder(&m, &bytes, &device)?;
+    let ids = SceneId::all_in(Split::Val);
+    let worlds = build_worlds(&ids);
+    let refs: Vec<&World> = worlds.values().map(|w| w.as_ref()).collect();
+    let report = spatial_nav::probe::probe_encoder(&encoder, &refs, args.stride as usize, &device);
+    for (name, auc) in &report.per_target {
+        println!("{name:14} AUC {auc:.3}");
+    }
+    println!(
+        "target-visibility AUC {:.3} (mean of {} targets), depth MAE {:.3} m, {} frames",
+        report.target_visibility_auc,
+        report.per_target.len(),
+        report.depth_mae_m,
+        report.frames
+    );
+    if let Some(path) = &args.json {
+        let json = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+        std::fs::write(path, json + "\n")
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    }
+    Ok(())
+}
+
 fn run(args: Args) -> Result<(), String> {
+    if let Some(path) = &args.probe_encoder {
+        return probe(&args, path);
+    }
+    if let Some(out) = &args.minutes_chart {
+        return minutes_chart(out, &args.log, &args.title);
+    }
     if let Some(dir) = &args.tables {
         let (runs, run_dirs): (Vec<RunResult>, Vec<Option<PathBuf>>) =
             reproduced_runs(dir)?.into_iter().unzip();

@@ -10,18 +10,21 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use spatial_nav::a2c::{
-    a2c_loss, a3c_worker, apply_update, backend_device, curriculum_max_optimal, savn_adam,
-    A3cShared, A3cUpdate, A3cWorker,
+    a2c_loss, a3c_worker, apply_update, backend_device, curriculum_max_optimal, A3cRecipe,
+    A3cShared, A3cUpdate, A3cWorker, UpdateRule,
 };
+use spatial_nav::amsgrad::Amsgrad;
 use spatial_nav::artifacts::{
     load_encoder, load_policy, module_bytes, write_atomic, ArtifactKind, Manifest,
 };
 use spatial_nav::catalog::ObjectClass;
-use spatial_nav::encoder::{normalise_features, supervision_loss, Encoder, FEATURE_DIM};
+use spatial_nav::encoder::{
+    normalise_features, supervision_loss, visibility_loss, Encoder, FEATURE_DIM,
+};
 use spatial_nav::episodes::{fixed_set, Episode, TrainingSampler};
 use spatial_nav::metrics::{roc_auc, Outcome, Report};
 use spatial_nav::model::{ModelConfig, ModelKind, Policy};
-use spatial_nav::observe::{cell_labels, observation_chw, GRID_CELLS, OBS_SIZE};
+use spatial_nav::observe::{cell_labels, observation_chw, visibility_labels, GRID_CELLS, OBS_SIZE};
 use spatial_nav::plot::learning_curve_svg;
 use spatial_nav::render::Frame;
 use spatial_nav::rng::Rng;
@@ -78,10 +81,16 @@ struct Args {
     /// A3C row; SAVN's workers run one episode each, here each batches --envs of them).
     #[arg(long, default_value_t = 1)]
     workers: usize,
-    /// Adam learning rate. SAVN uses 1e-4 over millions of episodes; our default budget is
-    /// ~100x smaller, and at 1e-4 the policy's entropy had barely moved after 6k episodes.
-    #[arg(long, default_value_t = 5e-4)]
-    lr: f64,
+    /// How a round of --envs episodes updates the parameters: mean (one AMSGrad step on the
+    /// episodes' mean gradient) or rounds (the paper's runner: each episode's own gradient,
+    /// clipped alone, one step per episode in sequence). A3C workers apply the same rule to their
+    /// episodes. Mean is the default because it learned more per episode and per minute at our
+    /// budget (docs/TRAINING.md, "The update rule").
+    #[arg(long, default_value = "mean", value_parser = parse_update)]
+    update: UpdateRule,
+    /// AMSGrad learning rate [default: 5e-4 for mean, the paper's 1e-4 for rounds].
+    #[arg(long, value_parser = parse_lr)]
+    lr: Option<f64>,
     /// Validate every this many updates.
     #[arg(long, default_value_t = 500)]
     val_every: u64,
@@ -105,9 +114,37 @@ struct Args {
     #[arg(long, default_value_t = 0.5, value_name = "FRACTION")]
     curriculum: f64,
     /// Encoder pretraining epochs.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 8)]
     encoder_epochs: usize,
 }
+
+fn parse_update(s: &str) -> Result<UpdateRule, String> {
+    UpdateRule::parse(s)
+}
+
+/// `--lr`, or the update rule's default: 5e-4 for the mean step (measured, docs/TRAINING.md),
+/// SAVN's and the paper's 1e-4 for rounds.
+fn learning_rate(args: &Args) -> f64 {
+    args.lr.unwrap_or(match args.update {
+        UpdateRule::Mean => 5e-4,
+        UpdateRule::Rounds => 1e-4,
+    })
+}
+
+fn parse_lr(s: &str) -> Result<f64, String> {
+    let lr: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if lr.is_finite() && lr > 0.0 && lr < 1.0 {
+        Ok(lr)
+    } else {
+        Err(format!("the learning rate must be in (0, 1), not {s}"))
+    }
+}
+
+/// The optimiser state saved beside each checkpoint (`Amsgrad::to_bytes`).
+const OPTIMIZER_STATE: &str = "optimizer.state";
 
 /// Training progress saved with each checkpoint.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -257,6 +294,7 @@ fn run(args: Args) -> Result<(), String> {
             let bytes = module_bytes(enc.clone());
             let mut m = Manifest::new(ArtifactKind::Encoder, &bytes, enc.num_params());
             m.encoder_val = Some((acc, mae));
+            m.encoder_visibility_head = enc.visible.is_some();
             m.training_episodes = args.encoder_frames as u64;
             write_artifact(&args.out, "encoder", &m, &bytes)?;
             println!(
@@ -298,6 +336,8 @@ struct EncoderData {
     rgb: Vec<u8>,
     cover: Vec<f32>,
     depth: Vec<f32>,
+    /// Per cell and class: shows an instance visible by SAVN's rule (`visibility_labels`).
+    visible: Vec<f32>,
     states: Vec<(SceneId, StateId)>,
 }
 
@@ -341,6 +381,8 @@ fn encoder_dataset(
                 let (c, d) = cell_labels(&w.scene, &frame);
                 out.cover.extend(c);
                 out.depth.extend(d);
+                out.visible
+                    .extend(visibility_labels(&w.scene, &frame, w.visible(state)));
                 out.states.push((*id, state));
             }
             out
@@ -351,37 +393,40 @@ fn encoder_dataset(
         all.rgb.extend(c.rgb);
         all.cover.extend(c.cover);
         all.depth.extend(c.depth);
+        all.visible.extend(c.visible);
         all.states.extend(c.states);
     }
     all
 }
 
+/// The frames `idx` of `data` as tensors: images, class presence, depth, visibility labels.
 fn batch_tensors(
-    rgb: &[u8],
-    cover: &[f32],
-    depth: &[f32],
+    data: &EncoderData,
     idx: &[usize],
     device: &Device,
-) -> (Tensor<4>, Tensor<3>, Tensor<2>) {
+) -> (Tensor<4>, Tensor<3>, Tensor<2>, Tensor<3>) {
     let px = OBS_SIZE * OBS_SIZE * 3;
     let cells = GRID_CELLS * GRID_CELLS;
     let classes = ObjectClass::count();
     let mut x = Vec::with_capacity(idx.len() * px);
     let mut c = Vec::with_capacity(idx.len() * cells * classes);
     let mut d = Vec::with_capacity(idx.len() * cells);
+    let mut v = Vec::with_capacity(idx.len() * cells * classes);
     for &i in idx {
         x.extend(spatial_nav::observe::rgb_to_chw(
-            &rgb[i * px..(i + 1) * px],
+            &data.rgb[i * px..(i + 1) * px],
             OBS_SIZE,
         ));
-        c.extend_from_slice(&cover[i * cells * classes..(i + 1) * cells * classes]);
-        d.extend_from_slice(&depth[i * cells..(i + 1) * cells]);
+        c.extend_from_slice(&data.cover[i * cells * classes..(i + 1) * cells * classes]);
+        d.extend_from_slice(&data.depth[i * cells..(i + 1) * cells]);
+        v.extend_from_slice(&data.visible[i * cells * classes..(i + 1) * cells * classes]);
     }
     let n = idx.len();
     (
         Tensor::from_data(TensorData::new(x, [n, 3, OBS_SIZE, OBS_SIZE]), device),
         Tensor::from_data(TensorData::new(c, [n, cells, classes]), device),
         Tensor::from_data(TensorData::new(d, [n, cells]), device),
+        Tensor::from_data(TensorData::new(v, [n, cells, classes]), device),
     )
 }
 
@@ -400,9 +445,13 @@ fn encoder_accuracy(
     let (mut abs, mut total) = (0.0f64, 0usize);
     let idx: Vec<usize> = (0..data.states.len()).collect();
     for chunk in idx.chunks(64) {
-        let (x, _, _) = batch_tensors(&data.rgb, &data.cover, &data.depth, chunk, device);
-        let (logits, d) = enc.predict(x);
-        let best = logits.max_dim(1).into_data().try_to_vec::<f32>().unwrap();
+        let (x, _, _, _) = batch_tensors(data, chunk, device);
+        let (_, d) = enc.predict(x.clone());
+        let best = enc
+            .visibility_scores(x)
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
         let d = d.into_data().try_to_vec::<f32>().unwrap();
         for (k, &i) in chunk.iter().enumerate() {
             let (id, state) = data.states[i];
@@ -468,9 +517,12 @@ fn pretrain_encoder(
             1e-3
         };
         for chunk in order.chunks(batch) {
-            let (x, c, d) = batch_tensors(&train.rgb, &train.cover, &train.depth, chunk, &ad);
-            let (logits, pd) = enc.predict(x);
-            let loss = supervision_loss(logits, pd, c, d);
+            let (x, c, d, v) = batch_tensors(&train, chunk, &ad);
+            let (logits, pd, pv) = enc.predict_all(x);
+            let mut loss = supervision_loss(logits, pd, c, d);
+            if let Some(pv) = pv {
+                loss = loss + visibility_loss(pv, v);
+            }
             let lv = loss.clone().into_data().try_to_vec::<f32>().unwrap()[0];
             let grads = GradientsParams::from_grads(loss.backward(), &enc);
             enc = optim.step(lr, enc, grads);
@@ -553,7 +605,7 @@ fn train_policy(
     let ad = device.clone().autodiff();
     let mut policy = Policy::new(config.clone(), args.seed, &ad);
     let mut progress = Progress::default();
-    let mut optim = savn_adam();
+    let mut optim = Amsgrad::savn();
     let mut resumed = false;
     if args.resume {
         match read_artifact(&run_dir, "checkpoint")? {
@@ -564,11 +616,18 @@ fn train_policy(
                     .map_err(|e| format!("checkpoint without progress.json: {e}"))?;
                 progress =
                     serde_json::from_str(&text).map_err(|e| format!("bad progress.json: {e}"))?;
-                if let Ok(ob) = std::fs::read(run_dir.join("optimizer.bpk")) {
-                    optim = optim
-                        .from_bytes(burn::tensor::Bytes::from_bytes_vec(ob))
-                        .map_err(|e| format!("bad optimizer state: {e}"))?;
-                }
+                let state_path = run_dir.join(OPTIMIZER_STATE);
+                let ob = std::fs::read(&state_path).map_err(|e| {
+                    format!(
+                        "checkpoint without its optimizer state {}: {e} (a run trained before \
+                         the rounds update kept it in optimizer.bpk, which this version cannot \
+                         continue; start it afresh)",
+                        state_path.display()
+                    )
+                })?;
+                optim = optim
+                    .from_bytes(&ob, &policy)
+                    .map_err(|e| format!("bad optimizer state {}: {e}", state_path.display()))?;
                 eprintln!(
                     "resuming at update {} ({} episodes)",
                     progress.updates, progress.episodes
@@ -623,6 +682,11 @@ fn train_policy(
     });
     let stop = AtomicBool::new(false);
     let (sender, updates) = std::sync::mpsc::channel::<A3cUpdate>();
+    let recipe = A3cRecipe {
+        rule: args.update,
+        lr: learning_rate(args),
+        curriculum_until,
+    };
     std::thread::scope(|scope| -> Result<(), String> {
         if args.workers > 1 {
             for w in 0..args.workers as u64 {
@@ -635,19 +699,9 @@ fn train_policy(
                     rng: Rng::derived(args.seed, &[0xa3c, progress.updates, w]),
                     envs: args.envs,
                 };
-                let (sender, shared, stop, ad) = (sender.clone(), &shared, &stop, &ad);
-                scope.spawn(move || {
-                    a3c_worker(
-                        worker,
-                        shared,
-                        stop,
-                        sender,
-                        words,
-                        args.lr,
-                        curriculum_until,
-                        ad,
-                    )
-                });
+                let (sender, shared, stop, ad, recipe) =
+                    (sender.clone(), &shared, &stop, &ad, &recipe);
+                scope.spawn(move || a3c_worker(worker, shared, stop, sender, words, recipe, ad));
             }
         }
         drop(sender);
@@ -682,7 +736,15 @@ fn train_policy(
                         &ad,
                     );
                     if stats.loss.is_finite() {
-                        let (next, norm) = apply_update(policy, &mut g.optim, loss, tape, args.lr);
+                        let (next, norm) = apply_update(
+                            policy,
+                            &mut g.optim,
+                            args.update,
+                            loss,
+                            tape,
+                            stats.episodes,
+                            learning_rate(args),
+                        );
                         g.policy = Some(next);
                         g.episodes += stats.episodes as u64;
                         (stats, norm, max_l)
@@ -755,11 +817,7 @@ fn train_policy(
                     let (frozen, optim_bytes) = {
                         let g = shared.lock().expect("the shared policy");
                         let p = g.policy.as_ref().expect("the shared policy is in place");
-                        let bytes = g
-                            .optim
-                            .into_bytes()
-                            .map_err(|e| format!("optimizer state: {e}"))?;
-                        (p.valid(), bytes)
+                        (p.valid(), g.optim.to_bytes())
                     };
                     let outcomes: Vec<Outcome> = run_policy_episodes(
                         &frozen,
@@ -793,7 +851,7 @@ fn train_policy(
                     }
                     m.best_val_success = progress.best_val_success;
                     write_artifact(&run_dir, "checkpoint", &m, &bytes)?;
-                    write_atomic(&run_dir.join("optimizer.bpk"), &optim_bytes)?;
+                    write_atomic(&run_dir.join(OPTIMIZER_STATE), &optim_bytes)?;
                     write_atomic(
                         &run_dir.join("progress.json"),
                         serde_json::to_string_pretty(&progress).unwrap().as_bytes(),

@@ -1,0 +1,451 @@
+//! The parameter tape of a training rollout: every linear map of a policy step multiplies by an
+//! untracked copy of its weights and adds a zero "probe" leaf, so that backward computes only
+//! the inputs' gradients; after it each probe holds its output gradient G, and each weight's
+//! gradient is Xᵀ·G over the rows that used it. The same rows grouped by episode give each
+//! episode's gradient at no extra arithmetic: the paper's rounds (12 optimiser steps, one per
+//! episode, each with that episode's own gradient) need exactly those.
+//!
+//! Why untracked copies: `Tensor::detach` in burn 0.22 keeps a leaf's `require_grad`, so a
+//! detached parameter still gets a full gradient computed and thrown away; `inner()` makes a
+//! constant of it for the graph.
+
+use burn::module::{Param, ParamId};
+use burn::prelude::*;
+use std::collections::HashMap;
+
+/// A parameter's gradient for one update.
+#[derive(Clone, Debug)]
+pub enum Gradient {
+    /// `steps` gradients of the parameter's size, stacked (steps × len values).
+    Stacked { values: Vec<f32>, steps: usize },
+    /// A weight [d_in, d_out]'s per-step gradients as products: step e's gradient is
+    /// `scale[e] · Σ_{r ∈ rows[e]} x_r ⊗ g_r`, with `xt` the inputs transposed ([d_in, N]) and
+    /// `g` the output gradients ([N, d_out]); `offsets` (steps + 1) bound each step's rows.
+    Factored {
+        xt: Vec<f32>,
+        g: Vec<f32>,
+        offsets: Vec<usize>,
+        d_in: usize,
+        d_out: usize,
+        scale: Vec<f32>,
+    },
+}
+
+impl Gradient {
+    pub fn steps(&self) -> usize {
+        match self {
+            Gradient::Stacked { steps, .. } => *steps,
+            Gradient::Factored { offsets, .. } => offsets.len() - 1,
+        }
+    }
+
+    /// Each step's squared norm.
+    pub fn squared_norms(&self) -> Vec<f64> {
+        match self {
+            Gradient::Stacked { values, steps } => {
+                let len = values.len() / steps;
+                values
+                    .chunks(len)
+                    .map(|c| c.iter().map(|&v| v as f64 * v as f64).sum())
+                    .collect()
+            }
+            Gradient::Factored {
+                xt,
+                g,
+                offsets,
+                d_in,
+                d_out,
+                scale,
+            } => {
+                let n = offsets[offsets.len() - 1];
+                offsets
+                    .windows(2)
+                    .zip(scale)
+                    .map(|(w, &s)| {
+                        let (a, m) = (w[0], w[1] - w[0]);
+                        // The episode's Gram matrices of inputs and of output gradients.
+                        let mut gram_x = vec![0.0f64; m * m];
+                        for i in 0..*d_in {
+                            let row = &xt[i * n + a..i * n + a + m];
+                            for (r, &xr) in row.iter().enumerate() {
+                                for (q, &xq) in row.iter().enumerate() {
+                                    gram_x[r * m + q] += xr as f64 * xq as f64;
+                                }
+                            }
+                        }
+                        let mut sum = 0.0;
+                        for r in 0..m {
+                            let gr = &g[(a + r) * d_out..(a + r + 1) * d_out];
+                            for q in 0..m {
+                                let gq = &g[(a + q) * d_out..(a + q + 1) * d_out];
+                                let g_dot: f64 =
+                                    gr.iter().zip(gq).map(|(&u, &v)| u as f64 * v as f64).sum();
+                                sum += gram_x[r * m + q] * g_dot;
+                            }
+                        }
+                        sum * (s as f64) * (s as f64)
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// Step `k`'s gradient, formed (for tests and diagnostics; the optimiser never forms a
+    /// factored one).
+    pub fn dense_step(&self, k: usize) -> Vec<f32> {
+        match self {
+            Gradient::Stacked { values, steps } => {
+                let len = values.len() / steps;
+                values[k * len..(k + 1) * len].to_vec()
+            }
+            Gradient::Factored {
+                xt,
+                g,
+                offsets,
+                d_in,
+                d_out,
+                scale,
+            } => {
+                let n = offsets[offsets.len() - 1];
+                let mut out = vec![0.0f32; d_in * d_out];
+                for r in offsets[k]..offsets[k + 1] {
+                    for i in 0..*d_in {
+                        let a = xt[i * n + r] * scale[k];
+                        for j in 0..*d_out {
+                            out[i * d_out + j] += a * g[r * d_out + j];
+                        }
+                    }
+                }
+                out
+            }
+        }
+    }
+
+    /// Multiplies step e's gradient by `factors[e]`.
+    pub fn scale(&mut self, factors: &[f32]) {
+        match self {
+            Gradient::Stacked { values, steps } => {
+                let len = values.len() / *steps;
+                for (c, &f) in values.chunks_mut(len).zip(factors) {
+                    c.iter_mut().for_each(|v| *v *= f);
+                }
+            }
+            Gradient::Factored { scale, .. } => {
+                scale.iter_mut().zip(factors).for_each(|(s, &f)| *s *= f)
+            }
+        }
+    }
+}
+
+/// One probe and the inputs that feed its output: `y = Σ_k x_k·W_k (+ b) + probe`.
+struct Record {
+    probe: Tensor<2>,
+    /// (weight id, untracked input [N, d_in]).
+    inputs: Vec<(ParamId, Tensor<2>)>,
+    bias: Option<ParamId>,
+    /// The episode of each of the N rows.
+    episodes: Vec<usize>,
+}
+
+/// The tape of one rollout (see the module doc).
+#[derive(Default)]
+pub struct InputTape {
+    /// The episode of each batch row at the current step; empty means row b is episode b.
+    rows: Vec<usize>,
+    /// Untracked weight copies made once per rollout (for the LSTM: contiguous Wᵀ).
+    untracked: HashMap<ParamId, Tensor<2>>,
+    records: Vec<Record>,
+}
+
+/// A parameter's gradient from the tape: a matrix (weights) or a vector (biases).
+pub enum TapedGradient {
+    Matrix(ParamId, Tensor<2>),
+    Vector(ParamId, Tensor<1>),
+}
+
+impl TapedGradient {
+    pub fn id(&self) -> ParamId {
+        match self {
+            TapedGradient::Matrix(id, _) | TapedGradient::Vector(id, _) => *id,
+        }
+    }
+}
+
+/// The rows of one parameter's gradient, gathered over the records that use it.
+struct Rows {
+    id: ParamId,
+    is_bias: bool,
+    xs: Vec<Tensor<2>>,
+    gs: Vec<Tensor<2>>,
+    episodes: Vec<usize>,
+}
+
+impl InputTape {
+    /// Declares which episode each batch row of the next steps belongs to (the live episodes,
+    /// in batch order).
+    pub fn set_rows(&mut self, episodes: &[usize]) {
+        self.rows.clear();
+        self.rows.extend_from_slice(episodes);
+    }
+
+    /// The episode of each of `n` rows of a step with `batch` rows (`n = batch × inner`, rows of
+    /// one batch entry contiguous).
+    fn row_episodes(&self, batch: usize, n: usize) -> Vec<usize> {
+        let inner = n / batch;
+        (0..n)
+            .map(|r| {
+                let b = r / inner;
+                if self.rows.is_empty() {
+                    b
+                } else {
+                    self.rows[b]
+                }
+            })
+            .collect()
+    }
+
+    fn untracked(&mut self, w: &Param<Tensor<2>>) -> Tensor<2> {
+        self.untracked
+            .entry(w.id)
+            .or_insert_with(|| w.val().inner())
+            .clone()
+    }
+
+    /// `x·W + b` for `x` [B, ..., d_in] through the tape.
+    pub fn linear<const D: usize>(
+        &mut self,
+        weight: &Param<Tensor<2>>,
+        bias: &Param<Tensor<1>>,
+        x: Tensor<D>,
+    ) -> Tensor<D> {
+        let dims = x.dims();
+        let d_in = dims[D - 1];
+        let n = x.shape().num_elements() / d_in;
+        let w = self.untracked(weight);
+        let d_out = w.dims()[1];
+        let flat: Tensor<2> = x.reshape([n, d_in]);
+        let probe = Tensor::<2>::zeros([n, d_out], &flat.device()).require_grad();
+        let y = flat.clone().matmul(w) + bias.val().inner().unsqueeze_dim(0) + probe.clone();
+        self.records.push(Record {
+            probe,
+            inputs: vec![(weight.id, flat.detach().inner())],
+            bias: Some(bias.id),
+            episodes: self.row_episodes(dims[0], n),
+        });
+        let mut out = dims;
+        out[D - 1] = d_out;
+        y.reshape(out)
+    }
+
+    /// The LSTM's gate pre-activations `x·W_ih + h·W_hh + b` through the tape. Both products
+    /// read untracked contiguous copies of Wᵀ through their transposed views: the same product,
+    /// while backward's `dG·(Wᵀ)ᵀ` reads contiguous memory (2× faster in flex).
+    pub fn lstm_gates(
+        &mut self,
+        w_ih: &Param<Tensor<2>>,
+        w_hh: &Param<Tensor<2>>,
+        bias: &Param<Tensor<1>>,
+        x: Tensor<2>,
+        h: Tensor<2>,
+    ) -> Tensor<2> {
+        let [b, _] = x.dims();
+        let transposed = |tape: &mut InputTape, w: &Param<Tensor<2>>| {
+            tape.untracked
+                .entry(w.id)
+                .or_insert_with(|| contiguous_transpose(w.val()))
+                .clone()
+        };
+        let w_ih_t = transposed(self, w_ih);
+        let w_hh_t = transposed(self, w_hh);
+        let gates_out = w_ih_t.dims()[0];
+        let probe = Tensor::<2>::zeros([b, gates_out], &x.device()).require_grad();
+        let y = x.clone().matmul(w_ih_t.transpose())
+            + h.clone().matmul(w_hh_t.transpose())
+            + bias.val().inner().unsqueeze_dim(0)
+            + probe.clone();
+        self.records.push(Record {
+            probe,
+            inputs: vec![(w_ih.id, x.detach().inner()), (w_hh.id, h.detach().inner())],
+            bias: Some(bias.id),
+            episodes: self.row_episodes(b, b),
+        });
+        y
+    }
+
+    /// Takes each probe's gradient out of `grads` and groups the rows by parameter, in the
+    /// order the parameters were first used.
+    fn rows_by_parameter(self, grads: &mut burn::tensor::Gradients) -> Vec<Rows> {
+        let mut order: Vec<Rows> = Vec::new();
+        let mut index: HashMap<ParamId, usize> = HashMap::new();
+        for rec in self.records {
+            let Some(g) = rec.probe.grad_remove(grads) else {
+                continue;
+            };
+            let mut push = |id: ParamId, is_bias: bool, x: Option<Tensor<2>>| {
+                let k = *index.entry(id).or_insert_with(|| {
+                    order.push(Rows {
+                        id,
+                        is_bias,
+                        xs: Vec::new(),
+                        gs: Vec::new(),
+                        episodes: Vec::new(),
+                    });
+                    order.len() - 1
+                });
+                let r = &mut order[k];
+                if let Some(x) = x {
+                    r.xs.push(x);
+                }
+                r.gs.push(g.clone());
+                r.episodes.extend_from_slice(&rec.episodes);
+            };
+            for (id, x) in rec.inputs {
+                push(id, false, Some(x));
+            }
+            if let Some(id) = rec.bias {
+                push(id, true, None);
+            }
+        }
+        order
+    }
+
+    /// Every taped parameter's gradient summed over all rows: dW = Xᵀ·G, db = Σ_rows G.
+    pub fn gradients(self, grads: &mut burn::tensor::Gradients) -> Vec<TapedGradient> {
+        self.rows_by_parameter(grads)
+            .into_iter()
+            .map(|r| {
+                let g = Tensor::cat(r.gs, 0);
+                if r.is_bias {
+                    let n = g.dims()[1];
+                    TapedGradient::Vector(r.id, g.sum_dim(0).reshape([n]))
+                } else {
+                    TapedGradient::Matrix(r.id, Tensor::cat(r.xs, 0).transpose().matmul(g))
+                }
+            })
+            .collect()
+    }
+
+    /// Every taped parameter's gradient per episode, for a round's per-episode optimiser
+    /// steps: a weight's as its rows grouped by episode ([`Gradient::Factored`], never formed),
+    /// a bias's as the episodes' sums stacked ([`Gradient::Stacked`]). An episode without rows
+    /// for a parameter gets a zero gradient.
+    pub fn episode_gradients(
+        self,
+        grads: &mut burn::tensor::Gradients,
+        episodes: usize,
+    ) -> HashMap<ParamId, Gradient> {
+        let floats = |t: Tensor<2>| t.into_data().try_into_vec::<f32>().expect("f32 tensor");
+        self.rows_by_parameter(grads)
+            .into_iter()
+            .map(|r| {
+                let g = Tensor::cat(r.gs, 0);
+                let [n, d_out] = g.dims();
+                let g = floats(g);
+                // Rows sorted by episode (stable), so each episode's rows are one range.
+                let mut sorted: Vec<usize> = (0..n).collect();
+                sorted.sort_by_key(|&i| r.episodes[i]);
+                let mut offsets = vec![0usize; episodes + 1];
+                for &e in &r.episodes {
+                    offsets[e + 1] += 1;
+                }
+                for e in 0..episodes {
+                    offsets[e + 1] += offsets[e];
+                }
+                let g_sorted: Vec<f32> = sorted
+                    .iter()
+                    .flat_map(|&i| g[i * d_out..(i + 1) * d_out].iter().copied())
+                    .collect();
+                let gradient = if r.is_bias {
+                    let mut values = vec![0.0f32; episodes * d_out];
+                    for (e, w) in offsets.windows(2).enumerate() {
+                        let sum = &mut values[e * d_out..(e + 1) * d_out];
+                        for row in g_sorted[w[0] * d_out..w[1] * d_out].chunks(d_out) {
+                            sum.iter_mut().zip(row).for_each(|(s, &v)| *s += v);
+                        }
+                    }
+                    Gradient::Stacked {
+                        values,
+                        steps: episodes,
+                    }
+                } else {
+                    let x = Tensor::cat(r.xs, 0);
+                    let d_in = x.dims()[1];
+                    if d_in * d_out < FACTORED_MIN_SIZE {
+                        small_weight_gradients(x, &g_sorted, &sorted, &offsets, d_out)
+                    } else {
+                        let x = floats(x);
+                        // Xᵀ with the rows in episode order: [d_in, n].
+                        let mut xt = vec![0.0f32; d_in * n];
+                        for (col, &i) in sorted.iter().enumerate() {
+                            for (k, &v) in x[i * d_in..(i + 1) * d_in].iter().enumerate() {
+                                xt[k * n + col] = v;
+                            }
+                        }
+                        Gradient::Factored {
+                            xt,
+                            g: g_sorted,
+                            offsets,
+                            d_in,
+                            d_out,
+                            scale: vec![1.0; episodes],
+                        }
+                    }
+                };
+                (r.id, gradient)
+            })
+            .collect()
+    }
+}
+
+/// Weights of at least this many values keep their round gradient factored (W_ih, W_hh); the
+/// smaller ones form each episode's gradient, which costs less than the factored form's Gram
+/// norms when many rows share a step (the 49 cells of a 1×1 conv).
+const FACTORED_MIN_SIZE: usize = 1 << 18;
+
+/// A small weight's per-episode gradients Xₑᵀ·Gₑ, stacked, by one product per episode.
+fn small_weight_gradients(
+    x: Tensor<2>,
+    g_sorted: &[f32],
+    sorted: &[usize],
+    offsets: &[usize],
+    d_out: usize,
+) -> Gradient {
+    let device = x.device();
+    let [n, d_in] = x.dims();
+    let idx = Tensor::<1, Int>::from_data(
+        burn::tensor::TensorData::new(sorted.iter().map(|&i| i as i64).collect(), [n]),
+        &device,
+    );
+    let x = x.select(0, idx);
+    let g = Tensor::<2>::from_data(
+        burn::tensor::TensorData::new(g_sorted.to_vec(), [n, d_out]),
+        &device,
+    );
+    let steps = offsets.len() - 1;
+    let parts: Vec<Tensor<2>> = offsets
+        .windows(2)
+        .map(|w| {
+            let m = w[1] - w[0];
+            if m == 0 {
+                Tensor::zeros([d_in, d_out], &device)
+            } else {
+                x.clone()
+                    .narrow(0, w[0], m)
+                    .transpose()
+                    .matmul(g.clone().narrow(0, w[0], m))
+            }
+        })
+        .collect();
+    let values = Tensor::cat(parts, 0)
+        .into_data()
+        .try_into_vec::<f32>()
+        .expect("f32 gradient");
+    Gradient::Stacked { values, steps }
+}
+
+/// An untracked, contiguous copy of `wᵀ`.
+fn contiguous_transpose(w: Tensor<2>) -> Tensor<2> {
+    let inner = w.inner();
+    let device = inner.device();
+    Tensor::from_data(inner.transpose().into_data(), &device)
+}
