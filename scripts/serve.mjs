@@ -4,8 +4,9 @@
 // no request stops the server (tests/serve_fuzz.mjs).
 import { createServer } from 'node:http';
 import { readFile, stat } from 'node:fs/promises';
-import { extname, isAbsolute, join, relative, resolve } from 'node:path';
+import { extname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
+import { inside } from './inside.mjs';
 
 const root = resolve(fileURLToPath(new URL('..', import.meta.url)));
 const port = Number(process.argv[2] || 8000);
@@ -17,14 +18,8 @@ const types = {
   '.svg': 'image/svg+xml', '.bpk': 'application/octet-stream', '.ico': 'image/x-icon',
 };
 
-// Whether `file` is `dir` or lies below it (path-separator aware: web/ does not admit web2/).
-export function inside(dir, file) {
-  const rel = relative(dir, file);
-  return rel === '' || (!rel.startsWith('..') && !isAbsolute(rel));
-}
-
 // The file a request URL names: { file } or { status } (400 malformed, 404 outside).
-export function resolvePath(url) {
+function resolvePath(url) {
   let path;
   try {
     path = decodeURIComponent(new URL(url, 'http://x').pathname);
@@ -62,6 +57,4 @@ server.on('clientError', (_err, socket) => {
   if (socket.writable) socket.end('HTTP/1.1 400 Bad Request\r\nconnection: close\r\n\r\n');
   else socket.destroy();
 });
-if (process.argv[1] === fileURLToPath(import.meta.url)) {
-  server.listen(port, host, () => console.log(`spatial-nav demo: http://${host}:${port}/`));
-}
+server.listen(port, host, () => console.log(`spatial-nav demo: http://${host}:${port}/`));
