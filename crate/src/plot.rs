@@ -40,10 +40,18 @@ pub fn learning_curve_svg(jsonl: &str, title: &str) -> String {
 
 /// Validation points (episodes, Success) of a training JSONL log.
 pub fn validation_points(jsonl: &str) -> Vec<(f64, f64)> {
+    validation_points_against(jsonl, |v| v["episodes"].as_f64())
+}
+
+/// (x, validation Success) of each line of a training JSONL log that has both.
+fn validation_points_against(
+    jsonl: &str,
+    x: impl Fn(&serde_json::Value) -> Option<f64>,
+) -> Vec<(f64, f64)> {
     jsonl
         .lines()
         .filter_map(|line| serde_json::from_str::<serde_json::Value>(line).ok())
-        .filter_map(|v| Some((v["episodes"].as_f64()?, v["val_success"].as_f64()?)))
+        .filter_map(|v| Some((x(&v)?, v["val_success"].as_f64()?)))
         .collect()
 }
 
@@ -58,12 +66,7 @@ const PALETTE: [&str; 12] = [
 /// (label, JSONL log) pairs.
 pub fn validation_curves_svg(title: &str, runs: &[(String, String)]) -> String {
     let points: Vec<Vec<(f64, f64)>> = runs.iter().map(|(_, log)| validation_points(log)).collect();
-    let series: Vec<Series> = runs
-        .iter()
-        .zip(&points)
-        .enumerate()
-        .map(|(k, ((label, _), pts))| (label.as_str(), PALETTE[k % PALETTE.len()], pts.as_slice()))
-        .collect();
+    let series = run_series(runs, &points);
     line_plot(
         title,
         "training episodes",
@@ -75,21 +78,35 @@ pub fn validation_curves_svg(title: &str, runs: &[(String, String)]) -> String {
 /// One named, coloured series of (x, y) points.
 pub type Series<'a> = (&'a str, &'a str, &'a [(f64, f64)]);
 
-/// A line plot of named series; y from 0 to the data's maximum (at least 10).
-pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
-    let (w, h, ml, mr, mt, mb) = (720.0, 420.0, 60.0, 20.0, 40.0, 50.0);
+/// The axes' ends of a plot of `series`: x to the data's maximum (at least 1), y to the data's
+/// maximum (at least 10) rounded up to a multiple of 5, so the five gridlines fall on whole
+/// numbers and their labels are exact.
+fn axis_maxima(series: &[Series]) -> (f64, f64) {
     let xmax = series
         .iter()
         .flat_map(|s| s.2.iter().map(|p| p.0))
         .fold(1.0f64, f64::max);
-    // A multiple of 5, so the five gridlines fall on whole numbers and their labels are exact.
-    let ymax = (series
+    let ymax = series
         .iter()
         .flat_map(|s| s.2.iter().map(|p| p.1))
-        .fold(10.0f64, f64::max)
-        / 5.0)
-        .ceil()
-        * 5.0;
+        .fold(10.0f64, f64::max);
+    (xmax, (ymax / 5.0).ceil() * 5.0)
+}
+
+/// One series per run, in the palette's colours: `runs` are (label, log) pairs, `points` each
+/// run's points.
+fn run_series<'a>(runs: &'a [(String, String)], points: &'a [Vec<(f64, f64)>]) -> Vec<Series<'a>> {
+    runs.iter()
+        .zip(points)
+        .enumerate()
+        .map(|(k, ((label, _), pts))| (label.as_str(), PALETTE[k % PALETTE.len()], pts.as_slice()))
+        .collect()
+}
+
+/// A line plot of named series; y from 0 to the data's maximum (at least 10).
+pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
+    let (w, h, ml, mr, mt, mb) = (720.0, 420.0, 60.0, 20.0, 40.0, 50.0);
+    let (xmax, ymax) = axis_maxima(series);
     let px = |x: f64| ml + (w - ml - mr) * x / xmax;
     let py = |y: f64| h - mb - (h - mt - mb) * y / ymax;
     let mut svg = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n");
@@ -136,11 +153,7 @@ pub fn line_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> 
 /// Validation points (training minutes, Success) of a training JSONL log (`elapsed_s` of each
 /// line that has `val_success`).
 pub fn validation_points_by_minutes(jsonl: &str) -> Vec<(f64, f64)> {
-    jsonl
-        .lines()
-        .filter_map(|line| serde_json::from_str::<serde_json::Value>(line).ok())
-        .filter_map(|v| Some((v["elapsed_s"].as_f64()? / 60.0, v["val_success"].as_f64()?)))
-        .collect()
+    validation_points_against(jsonl, |v| Some(v["elapsed_s"].as_f64()? / 60.0))
 }
 
 fn hex_colour(c: &str) -> [u8; 3] {
@@ -152,17 +165,7 @@ fn hex_colour(c: &str) -> [u8; 3] {
 /// colours, with the 5×7 font. Each point is marked with a small square.
 pub fn line_plot_image(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Image {
     let (w, h, ml, mr, mt, mb) = (900i64, 540i64, 70i64, 24i64, 68i64, 60i64);
-    let xmax = series
-        .iter()
-        .flat_map(|s| s.2.iter().map(|p| p.0))
-        .fold(1.0f64, f64::max);
-    let ymax = (series
-        .iter()
-        .flat_map(|s| s.2.iter().map(|p| p.1))
-        .fold(10.0f64, f64::max)
-        / 5.0)
-        .ceil()
-        * 5.0;
+    let (xmax, ymax) = axis_maxima(series);
     let px = |x: f64| (ml as f64 + (w - ml - mr) as f64 * x / xmax) as f32;
     let py = |y: f64| (h as f64 - mb as f64 - (h - mt - mb) as f64 * y / ymax) as f32;
     let (black, grey) = ([0, 0, 0], [221, 221, 221]);
@@ -214,12 +217,7 @@ pub fn validation_by_minutes_image(title: &str, runs: &[(String, String)]) -> Im
         .iter()
         .map(|(_, log)| validation_points_by_minutes(log))
         .collect();
-    let series: Vec<Series> = runs
-        .iter()
-        .zip(&points)
-        .enumerate()
-        .map(|(k, ((label, _), pts))| (label.as_str(), PALETTE[k % PALETTE.len()], pts.as_slice()))
-        .collect();
+    let series = run_series(runs, &points);
     line_plot_image(title, "training minutes", "validation Success (%)", &series)
 }
 
