@@ -9,7 +9,7 @@ use crate::returns::{returns_and_advantages, GAMMA, TAU};
 use crate::rng::Rng;
 use crate::rollout::{sample_action, tensor2, tensor3, to_vec, word_batch, FeatureCache};
 use crate::rules::{is_success, reward, step_cap, Action};
-use crate::tape::{InputTape, TapedGradient};
+use crate::tape::InputTape;
 use crate::words::WordVectors;
 use crate::world::{StateId, World, MOVES};
 use burn::module::ParamId;
@@ -317,16 +317,11 @@ pub fn clip_each_step(grads: &mut RoundGradients, steps: usize) -> Vec<f32> {
 /// step). Returns it and its norm before clipping.
 pub fn mean_gradients(loss: Tensor<1>, tape: InputTape, episodes: usize) -> (RoundGradients, f32) {
     let mut raw = (loss / episodes as f32).backward();
-    let floats = |t: TapedGradient| match t {
-        TapedGradient::Matrix(id, t) => (id, t.into_data().try_into_vec::<f32>()),
-        TapedGradient::Vector(id, t) => (id, t.into_data().try_into_vec::<f32>()),
-    };
     let mut grads: RoundGradients = tape
         .gradients(&mut raw)
         .into_iter()
         .map(|g| {
-            let (id, v) = floats(g);
-            let values = v.expect("f32 gradient");
+            let (id, values) = g.into_values();
             (id, Gradient::Stacked { values, steps: 1 })
         })
         .collect();
@@ -516,7 +511,7 @@ mod tests {
     use crate::model::{ModelConfig, ModelKind};
     use crate::rollout::run_policy_episodes;
     use crate::scene::SceneId;
-    use std::collections::HashMap;
+    use crate::tape::TapedGradient;
 
     /// The same seed gives the same parameters, bit for bit: three rounds of the default rule
     /// from one start, twice.
@@ -524,20 +519,9 @@ mod tests {
     fn rounds_are_deterministic_bit_for_bit() {
         let device = Device::flex();
         let ad = device.clone().autodiff();
-        let world = Arc::new(World::generate(SceneId {
-            room: crate::catalog::RoomType::Bedroom,
-            index: 3,
-        }));
-        let tasks: Vec<(Arc<World>, Episode)> = scene_episodes(&world, 8, 30)
-            .into_iter()
-            .map(|e| (world.clone(), e))
-            .collect();
+        let tasks = scene_tasks(crate::catalog::RoomType::Bedroom, 3, 8, 30);
         let words = WordVectors::builtin();
-        let config = ModelConfig {
-            kind: ModelKind::Ours,
-            feature_dim: FEATURE_DIM,
-            word_dim: words.dim(),
-        };
+        let config = ours_config(&words);
         let encoder = shipped_encoder(&device);
         let train = || {
             let mut policy = Policy::new(config.clone(), 6, &ad);
@@ -612,20 +596,9 @@ mod tests {
     fn a_rounds_episode_gradients_sum_to_its_whole_gradient() {
         let device = Device::flex();
         let ad = device.clone().autodiff();
-        let world = Arc::new(World::generate(SceneId {
-            room: crate::catalog::RoomType::Kitchen,
-            index: 2,
-        }));
-        let tasks: Vec<(Arc<World>, Episode)> = scene_episodes(&world, 5, 20)
-            .into_iter()
-            .map(|e| (world.clone(), e))
-            .collect();
+        let tasks = scene_tasks(crate::catalog::RoomType::Kitchen, 2, 5, 20);
         let words = WordVectors::builtin();
-        let config = ModelConfig {
-            kind: ModelKind::Ours,
-            feature_dim: FEATURE_DIM,
-            word_dim: words.dim(),
-        };
+        let config = ours_config(&words);
         let policy = Policy::new(config, 4, &ad);
         let mut cache = FeatureCache::new(shipped_encoder(&device), device.clone());
         let run = |cache: &mut FeatureCache| {
@@ -639,10 +612,7 @@ mod tests {
         let whole: HashMap<_, Vec<f32>> = tape
             .gradients(&mut raw)
             .into_iter()
-            .map(|g| match g {
-                TapedGradient::Matrix(id, t) => (id, to_vec(t.flatten::<1>(0, 1))),
-                TapedGradient::Vector(id, t) => (id, to_vec(t)),
-            })
+            .map(TapedGradient::into_values)
             .collect();
         let (loss, tape, _) = run(&mut cache);
         let mut raw = loss.backward();
@@ -661,6 +631,29 @@ mod tests {
                     w[i]
                 );
             }
+        }
+    }
+
+    /// `count` episodes (from `seed`) of one generated scene, as the sampler takes them.
+    fn scene_tasks(
+        room: crate::catalog::RoomType,
+        index: u32,
+        seed: u64,
+        count: usize,
+    ) -> Vec<(Arc<World>, Episode)> {
+        let world = Arc::new(World::generate(SceneId { room, index }));
+        scene_episodes(&world, seed, count)
+            .into_iter()
+            .map(|e| (world.clone(), e))
+            .collect()
+    }
+
+    /// Ours over the encoder's features and `words`.
+    fn ours_config(words: &WordVectors) -> ModelConfig {
+        ModelConfig {
+            kind: ModelKind::Ours,
+            feature_dim: FEATURE_DIM,
+            word_dim: words.dim(),
         }
     }
 
@@ -689,20 +682,9 @@ mod tests {
         use std::sync::atomic::{AtomicBool, Ordering};
         let device = Device::flex();
         let ad = device.clone().autodiff();
-        let world = Arc::new(World::generate(SceneId {
-            room: crate::catalog::RoomType::Kitchen,
-            index: 2,
-        }));
-        let tasks: Vec<(Arc<World>, Episode)> = scene_episodes(&world, 5, 20)
-            .into_iter()
-            .map(|e| (world.clone(), e))
-            .collect();
+        let tasks = scene_tasks(crate::catalog::RoomType::Kitchen, 2, 5, 20);
         let words = WordVectors::builtin();
-        let config = ModelConfig {
-            kind: ModelKind::Ours,
-            feature_dim: FEATURE_DIM,
-            word_dim: words.dim(),
-        };
+        let config = ours_config(&words);
         let policy = Policy::new(config, 2, &ad);
         let before = parameters(&policy);
         // A worker's copy: the same ids and values, so its gradients address the shared policy.
@@ -812,12 +794,7 @@ mod tests {
         }
         assert!(tasks.len() >= 3, "{tasks:?}");
         let words = WordVectors::builtin();
-        let config = ModelConfig {
-            kind: ModelKind::Ours,
-            feature_dim: FEATURE_DIM,
-            word_dim: words.dim(),
-        };
-        let mut policy = Policy::new(config, 1, &ad);
+        let mut policy = Policy::new(ours_config(&words), 1, &ad);
         let mut optim = Amsgrad::savn();
         let mut cache = FeatureCache::new(shipped_encoder(&device), device.clone());
         let mut sampler =

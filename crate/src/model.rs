@@ -1059,13 +1059,6 @@ mod tests {
             .unwrap()
     }
 
-    fn taped_flat(g: TapedGradient) -> (ParamId, Vec<f32>) {
-        match g {
-            TapedGradient::Matrix(id, t) => (id, flat(t)),
-            TapedGradient::Vector(id, t) => (id, flat(t)),
-        }
-    }
-
     /// The largest difference of `b` from `a`, relative to `a`'s largest magnitude.
     fn relative_difference(a: &[f32], b: &[f32]) -> f32 {
         assert_eq!(a.len(), b.len());
@@ -1087,7 +1080,7 @@ mod tests {
             let taped: HashMap<ParamId, Vec<f32>> = tape
                 .gradients(&mut raw)
                 .into_iter()
-                .map(taped_flat)
+                .map(TapedGradient::into_values)
                 .collect();
             let untracked = burn::optim::GradientsParams::from_grads(raw, &p);
             assert_eq!(

@@ -169,6 +169,15 @@ impl TapedGradient {
             TapedGradient::Matrix(id, _) | TapedGradient::Vector(id, _) => *id,
         }
     }
+
+    /// The parameter's id and its gradient's values, row-major.
+    pub fn into_values(self) -> (ParamId, Vec<f32>) {
+        let (id, data) = match self {
+            TapedGradient::Matrix(id, t) => (id, t.into_data()),
+            TapedGradient::Vector(id, t) => (id, t.into_data()),
+        };
+        (id, data.try_into_vec::<f32>().expect("f32 gradient"))
+    }
 }
 
 /// The rows of one parameter's gradient, gathered over the records that use it.
