@@ -248,9 +248,12 @@ impl Amsgrad {
                 rest.len()
             ));
         }
+        // Only the settings come from `self`: cloning it would copy a state about to be replaced.
         Ok(Amsgrad {
+            beta_1: self.beta_1,
+            beta_2: self.beta_2,
+            epsilon: self.epsilon,
             states,
-            ..self.clone()
         })
     }
 }
