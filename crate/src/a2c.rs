@@ -8,10 +8,10 @@ use crate::model::{Policy, Recurrent, CELLS};
 use crate::returns::{returns_and_advantages, GAMMA, TAU};
 use crate::rng::Rng;
 use crate::rollout::{sample_action, tensor2, tensor3, to_vec, word_batch, FeatureCache};
-use crate::rules::{is_success, reward, step_cap, Action};
+use crate::rules::{episode_step, reward, step_cap, Action, StepEnd};
 use crate::tape::InputTape;
 use crate::words::WordVectors;
-use crate::world::{StateId, World, MOVES};
+use crate::world::{StateId, World};
 use burn::module::ParamId;
 use burn::prelude::*;
 use burn::tensor::activation::{log_softmax, softmax};
@@ -129,26 +129,25 @@ pub fn a2c_loss(
             chosen[row] = a as i64;
             let action = Action::ALL[a];
             let w = &tasks[e].0;
-            let ok = if action == Action::Done {
-                let s = is_success(
-                    action,
-                    w.sees(states[e], targets[e]),
-                    t as u32 + 1,
-                    cap as u32,
-                );
-                terminal[e] = true;
-                success[e] = s;
-                s
-            } else {
-                let k = MOVES
-                    .iter()
-                    .position(|&m| m == action)
-                    .expect("movement action");
-                states[e] = w.successor(states[e], k);
-                continuing.push(row);
-                false
-            };
-            rewards[e].push(reward(ok));
+            let (next, end) = episode_step(
+                states[e],
+                action,
+                t as u32 + 1,
+                cap as u32,
+                |&s| w.sees(s, targets[e]),
+                |s, a| w.move_state(s, a),
+            );
+            states[e] = next;
+            // A capped episode stays in `continuing`: the value of its last state bootstraps
+            // its return (below, at t + 1 == cap).
+            match end {
+                StepEnd::Done { success: s } => {
+                    terminal[e] = true;
+                    success[e] = s;
+                }
+                StepEnd::Continues | StepEnd::Capped => continuing.push(row),
+            }
+            rewards[e].push(reward(end.success()));
             value_data[e].push(value_v[row]);
         }
         let idx = Tensor::<2, Int>::from_data(TensorData::new(chosen, [b, 1]), device);

@@ -4,7 +4,7 @@
 use crate::catalog::ObjectClass;
 use crate::episodes::Episode;
 use crate::render::{render, Channels, Frame};
-use crate::rules::{apply_action, is_success, reward, step_cap, Action, Pose};
+use crate::rules::{apply_action, episode_step, reward, step_cap, Action, Pose, StepEnd};
 use crate::world::World;
 use std::sync::Arc;
 
@@ -119,9 +119,13 @@ impl Env {
 
     /// Whether an instance of the target is visible now (the visibility rule, precomputed).
     pub fn target_visible(&self) -> bool {
+        self.visible_at(self.pose)
+    }
+
+    fn visible_at(&self, pose: Pose) -> bool {
         let ep = self.episode.as_ref().expect("reset before asking");
         self.world.sees(
-            self.world.state(self.pose).expect("pose stays navigable"),
+            self.world.state(pose).expect("pose stays navigable"),
             ep.target,
         )
     }
@@ -133,18 +137,30 @@ impl Env {
         if self.finished {
             return Err("the episode has ended; call reset".into());
         }
-        let (next, ok) = apply_action(&self.world.scene, self.pose, action);
-        self.pose = next;
         self.steps += 1;
+        let cap = self.cap();
+        let mut action_ok = true;
+        let (next, end) = episode_step(
+            self.pose,
+            action,
+            self.steps,
+            cap,
+            |&pose| self.visible_at(pose),
+            |pose, action| {
+                let (next, ok) = apply_action(&self.world.scene, pose, action);
+                action_ok = ok;
+                next
+            },
+        );
+        self.pose = next;
         if action != Action::Done {
             self.path.push(next);
         }
         let visible = self.target_visible();
-        let cap = self.cap();
-        let success = is_success(action, visible, self.steps, cap);
-        let terminated = action == Action::Done;
-        let truncated = !terminated && self.steps >= cap;
-        self.finished = terminated || truncated;
+        let success = end.success();
+        let terminated = matches!(end, StepEnd::Done { .. });
+        let truncated = end == StepEnd::Capped;
+        self.finished = end.ended();
         Ok(Step {
             observation: self.observe(),
             reward: reward(success),
@@ -152,7 +168,7 @@ impl Env {
             truncated,
             info: StepInfo {
                 pose: next,
-                action_ok: ok,
+                action_ok,
                 steps: self.steps,
                 success,
                 target_visible: visible,

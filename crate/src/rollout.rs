@@ -12,10 +12,10 @@ use crate::model::{Policy, Recurrent, CELLS};
 use crate::observe::observation_chw;
 use crate::render::Frame;
 use crate::rng::Rng;
-use crate::rules::{is_success, step_cap, Action};
+use crate::rules::{episode_step, step_cap, Action};
 use crate::scene::SceneId;
 use crate::words::WordVectors;
-use crate::world::{StateId, World, MOVES};
+use crate::world::{StateId, World};
 use burn::prelude::*;
 use burn::tensor::activation::softmax;
 use burn::tensor::TensorData;
@@ -210,14 +210,17 @@ pub fn run_policy_episodes(
             r.actions.push(a);
             let taken = r.actions.len() as u32;
             let target = episodes[r.index].target;
-            let end = if a == Action::Done {
-                Some(is_success(a, r.world.sees(r.state, target), taken, r.cap))
-            } else {
-                let k = MOVES.iter().position(|&m| m == a).expect("movement action");
-                r.state = r.world.successor(r.state, k);
-                (taken >= r.cap).then_some(false)
-            };
-            match end {
+            let world = &r.world;
+            let (next, end) = episode_step(
+                r.state,
+                a,
+                taken,
+                r.cap,
+                |&s| world.sees(s, target),
+                |s, a| world.move_state(s, a),
+            );
+            r.state = next;
+            match end.ended().then(|| end.success()) {
                 Some(success) => {
                     let e = &episodes[r.index];
                     let outcome = Outcome {

@@ -211,6 +211,53 @@ pub fn is_success(action: Action, target_visible: bool, steps_taken: u32, cap: u
     action == Action::Done && target_visible && steps_taken <= cap
 }
 
+/// How a step leaves its episode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepEnd {
+    /// The episode goes on.
+    Continues,
+    /// The agent issued Done; `success` is the success rule's verdict.
+    Done { success: bool },
+    /// A movement used the last step of the cap: the episode ends, failed.
+    Capped,
+}
+
+impl StepEnd {
+    pub fn success(self) -> bool {
+        self == StepEnd::Done { success: true }
+    }
+
+    pub fn ended(self) -> bool {
+        self != StepEnd::Continues
+    }
+}
+
+/// The episode-step rule (SPEC §1), the one place an episode takes a step: `Env`, the A2C
+/// rollout and the evaluator all call it. Done keeps the state and is judged by
+/// [`is_success`] on `sees_target`; any other action moves the agent (`advance`: the pose rule
+/// [`apply_action`], or its precomputed graph) and the episode ends when it used the last step
+/// of the cap. `steps_taken` counts this action.
+pub fn episode_step<S>(
+    state: S,
+    action: Action,
+    steps_taken: u32,
+    cap: u32,
+    sees_target: impl FnOnce(&S) -> bool,
+    advance: impl FnOnce(S, Action) -> S,
+) -> (S, StepEnd) {
+    if action == Action::Done {
+        let success = is_success(action, sees_target(&state), steps_taken, cap);
+        return (state, StepEnd::Done { success });
+    }
+    let next = advance(state, action);
+    let end = if steps_taken >= cap {
+        StepEnd::Capped
+    } else {
+        StepEnd::Continues
+    };
+    (next, end)
+}
+
 /// SAVN's reward: +5 on success, −0.01 for every other step.
 pub fn reward(success: bool) -> f32 {
     if success {
@@ -417,5 +464,47 @@ mod tests {
         assert_eq!(spl(true, 5, 3), 1.0);
         assert_eq!(spl(false, 5, 5), 0.0);
         assert_eq!(optimal_length(0), 1);
+    }
+
+    #[test]
+    fn episode_step_ends_on_done_or_the_cap() {
+        let advance = |s: u32, a: Action| s + 1 + a.index() as u32;
+        // Done stays put, asks about visibility once, and is judged by the success rule.
+        for seen in [true, false] {
+            let mut asked = 0;
+            let (s, end) = episode_step(
+                7u32,
+                Action::Done,
+                3,
+                30,
+                |_| {
+                    asked += 1;
+                    seen
+                },
+                |_, _| unreachable!("Done does not move"),
+            );
+            assert_eq!((s, end, asked), (7, StepEnd::Done { success: seen }, 1));
+        }
+        // Done after the cap fails even with the target in view.
+        let (_, end) = episode_step(7u32, Action::Done, 31, 30, |_| true, advance);
+        assert_eq!(end, StepEnd::Done { success: false });
+        // Movements move, never ask about visibility, and the one using the last step ends it.
+        for (taken, want) in [
+            (1, StepEnd::Continues),
+            (29, StepEnd::Continues),
+            (30, StepEnd::Capped),
+        ] {
+            let (s, end) = episode_step(
+                7u32,
+                Action::RotateLeft,
+                taken,
+                30,
+                |_| unreachable!(),
+                advance,
+            );
+            assert_eq!((s, end), (7 + 1 + Action::RotateLeft.index() as u32, want));
+            assert!(!end.success());
+            assert_eq!(end.ended(), want == StepEnd::Capped);
+        }
     }
 }

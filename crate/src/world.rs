@@ -144,6 +144,17 @@ impl World {
         self.next[s as usize][move_index]
     }
 
+    /// The state a movement action leads to (the precomputed [`apply_action`]).
+    ///
+    /// [`apply_action`]: crate::rules::apply_action
+    pub fn move_state(&self, s: StateId, action: Action) -> StateId {
+        let k = MOVES
+            .iter()
+            .position(|&m| m == action)
+            .expect("a movement action, not Done");
+        self.successor(s, k)
+    }
+
     /// Target instances visible from a state.
     pub fn visible(&self, s: StateId) -> &[u16] {
         &self.vis_ids[self.vis_start[s as usize] as usize..self.vis_start[s as usize + 1] as usize]
