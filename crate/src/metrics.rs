@@ -2,7 +2,7 @@
 //! per room type, in percent with episode counts; Markdown and JSON output.
 
 use crate::catalog::RoomType;
-use crate::rules::spl;
+use crate::rules::{spl, Action};
 use crate::scene::SceneId;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -110,6 +110,46 @@ impl Report {
     }
 }
 
+/// How the failed episodes of an evaluation ended: with a Done issued while the target was not
+/// in view within 1 m (a wrong Done), or cut by the step cap.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FailureModes {
+    pub failed: usize,
+    pub wrong_done: usize,
+    pub capped: usize,
+}
+
+impl FailureModes {
+    /// From each episode's outcome and actions (the last action of an episode that ended by
+    /// Done is Done; every other ended at the cap).
+    pub fn of(results: &[(Outcome, Vec<Action>)]) -> FailureModes {
+        let mut f = FailureModes::default();
+        for (outcome, actions) in results.iter().filter(|(o, _)| !o.success) {
+            debug_assert_eq!(actions.len() as u32, outcome.taken);
+            f.failed += 1;
+            if actions.last() == Some(&Action::Done) {
+                f.wrong_done += 1;
+            } else {
+                f.capped += 1;
+            }
+        }
+        f
+    }
+
+    /// One line for the evaluator's output.
+    pub fn to_line(&self) -> String {
+        let share = |n: usize| 100.0 * n as f64 / self.failed.max(1) as f64;
+        format!(
+            "failed episodes: {}, of which {} ({:.1}%) ended with a wrong Done and {} ({:.1}%) at the step cap\n",
+            self.failed,
+            self.wrong_done,
+            share(self.wrong_done),
+            self.capped,
+            share(self.capped)
+        )
+    }
+}
+
 /// Area under the ROC curve of scored examples `(score, is_positive)`: the chance that a random
 /// positive scores above a random negative (ties count ½). `None` without both kinds.
 pub fn roc_auc(scored: &mut [(f32, bool)]) -> Option<f64> {
@@ -186,6 +226,41 @@ mod tests {
         assert!(
             md.contains("| **overall** | 4 | 37.50 | 50.00 | 50.00 | 50.00 | 2 |"),
             "{md}"
+        );
+    }
+
+    #[test]
+    fn failure_modes_split_wrong_done_from_the_cap() {
+        let outcome = |taken, success| Outcome {
+            scene: SceneId::all_in(crate::scene::Split::Test)[0],
+            optimal: 3,
+            taken,
+            success,
+        };
+        let done = |n: usize| {
+            let mut a = vec![Action::RotateLeft; n - 1];
+            a.push(Action::Done);
+            a
+        };
+        let results = vec![
+            (outcome(4, true), done(4)),
+            (outcome(2, false), done(2)),
+            (outcome(3, false), done(3)),
+            (outcome(5, false), vec![Action::MoveAhead; 5]),
+        ];
+        let f = FailureModes::of(&results);
+        assert_eq!(
+            f,
+            FailureModes {
+                failed: 3,
+                wrong_done: 2,
+                capped: 1
+            }
+        );
+        assert!(
+            f.to_line().contains("2 (66.7%) ended with a wrong Done"),
+            "{}",
+            f.to_line()
         );
     }
 }

@@ -6,7 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use spatial_nav::agents::{episode_seed, run_episode, Agent, OracleAgent, RandomAgent};
 use spatial_nav::episodes::{fixed_set, generate_set, scene_episodes, Episode, EpisodeSet};
-use spatial_nav::metrics::{Outcome, Report};
+use spatial_nav::metrics::{FailureModes, Outcome, Report};
 use spatial_nav::results::{tables_markdown, RunResult};
 use spatial_nav::rng::Rng;
 use spatial_nav::scene::{SceneId, Split};
@@ -232,8 +232,10 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<(RunResult, Option<PathB
             std::fs::read_to_string(run_dir.join("weights").join(format!("{model}.json")))
                 .ok()
                 .and_then(|t| spatial_nav::artifacts::Manifest::from_json(&t).ok());
-        let progress = std::fs::read_to_string(run_dir.join("run").join("progress.json"))
-            .ok()
+        // A run folder's checkpoint progress, or the published copy beside its log.
+        let progress = ["checkpoint/progress.json", "progress.json"]
+            .iter()
+            .find_map(|f| std::fs::read_to_string(run_dir.join("run").join(f)).ok())
             .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
         let minutes = progress
             .as_ref()
@@ -463,6 +465,7 @@ fn run(args: Args) -> Result<(), String> {
     };
     let report = Report::new(&agent_name, &label, &outcomes);
     print!("{}", report.to_markdown());
+    print!("\n{}", FailureModes::of(&results).to_line());
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report).expect("report serialises");
         std::fs::write(path, text + "\n")
