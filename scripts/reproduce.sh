@@ -7,6 +7,7 @@
 #   scripts/reproduce.sh                 # everything not done yet, JOBS runs at a time
 #   SYSTEMS="ours baseline" SEEDS="1 2" scripts/reproduce.sh
 #   EPISODES=24000 CURRICULUM=0.83 scripts/reproduce.sh   # another budget
+#   ENCODER=DIR ROOT=runs/other scripts/reproduce.sh   # policies on another frozen encoder
 #   TABLES_ONLY=1 scripts/reproduce.sh   # tables, curves and published files of the finished runs
 #
 # The budget: 48,000 episodes per run, the curriculum on L over the first 40,000, validation
@@ -19,8 +20,8 @@
 #
 # Every run lives in runs/reproduce/<system>-s<seed>/ (checkpoints, log, curve, weights,
 # test.json). A finished run (test.json present) is skipped; a run cut off, or stopped by the
-# cap before its budget, resumes from its last checkpoint. The encoder is web/weights/encoder.*,
-# shared by all systems (frozen, as the paper's ResNet18). Random and Oracle need no training.
+# cap before its budget, resumes from its last checkpoint. The encoder is $ENCODER/encoder.*
+# (default web/weights), shared by all systems (frozen, as the paper's ResNet18). Random and Oracle need no training.
 # JOBS=2 runs two trainings at once, one core each (RAYON_NUM_THREADS=1; A3C's two workers get
 # two); JOBS=1 runs one at a time on both cores.
 set -euo pipefail
@@ -32,6 +33,7 @@ VAL_EVERY=${VAL_EVERY:-500}                    # updates of 12 episodes: every 6
 MINUTES=${MINUTES:-90}
 JOBS=${JOBS:-2}
 ROOT=${ROOT:-runs/reproduce}
+ENCODER=${ENCODER:-web/weights}                # folder holding the frozen encoder.json + .bpk
 # The paper's rows: seeds 1 and 2 for ours and the baseline, seed 1 for the ablations and for
 # ours-a3c (ours trained by 2 asynchronous workers of 6 episodes each; it uses both cores, so it
 # runs alone, after the others).
@@ -39,7 +41,7 @@ SYSTEMS=${SYSTEMS:-"ours baseline no-target no-action no-memory beta1 mha concat
 SEEDS=${SEEDS:-"1 2"}
 ABLATION_SEEDS=${ABLATION_SEEDS:-"1"}
 
-test -s web/weights/encoder.bpk || { echo "web/weights/encoder.bpk is missing: run 'cargo run --release --bin train -- --stage encoder' first" >&2; exit 1; }
+test -s "$ENCODER/encoder.bpk" || { echo "$ENCODER/encoder.bpk is missing: run 'cargo run --release --bin train -- --stage encoder --out $ENCODER' first" >&2; exit 1; }
 cargo build --release --quiet --bin train --bin eval
 mkdir -p "$ROOT/bin"
 # Runs use a copy of the binaries, so a rebuild while they train cannot change later runs
@@ -52,7 +54,9 @@ for scripted in random oracle; do
 done
 
 trained_episodes() {  # run-dir: the episodes its last checkpoint has trained (0 if none)
-  grep -o '"episodes": *[0-9]*' "$1/progress.json" 2>/dev/null | grep -o '[0-9]*$' || echo 0
+  local p=$1/checkpoint/progress.json
+  [ -e "$p" ] || p=$1/progress.json   # runs saved before the checkpoint folder
+  grep -o '"episodes": *[0-9]*' "$p" 2>/dev/null | grep -o '[0-9]*$' || echo 0
 }
 
 one_run() {  # system seed
@@ -60,9 +64,9 @@ one_run() {  # system seed
   if [ "$system" = ours-a3c ]; then model=ours; extra=(--workers 2 --envs 6); threads=2; fi
   if [ -s "$dir/test.json" ]; then echo "$system seed $seed: done ($dir/test.json)"; return 0; fi
   mkdir -p "$dir/weights"
-  cp web/weights/encoder.json web/weights/encoder.bpk "$dir/weights/"
+  cp "$ENCODER/encoder.json" "$ENCODER/encoder.bpk" "$dir/weights/"
   local resume=()
-  [ -s "$dir/run/checkpoint.bpk" ] && resume=(--resume)
+  if [ -e "$dir/run/checkpoint" ] || [ -e "$dir/run/checkpoint.old" ] || [ -s "$dir/run/checkpoint.bpk" ]; then resume=(--resume); fi
   echo "$system seed $seed: training (log $dir/train.log)"
   RAYON_NUM_THREADS=$threads "$train_bin" --stage policy --model "$model" --seed "$seed" \
     --episodes "$EPISODES" --curriculum "$CURRICULUM" --val-every "$VAL_EVERY" \
@@ -134,8 +138,8 @@ for dir in "$ROOT"/*/; do
   for f in "$dir"/weights/*.json; do
     case $(basename "$f") in encoder.json) ;; *) cp "$f" "$PUBLISH/$name/weights/" ;; esac
   done
-  for f in progress.json log.jsonl curve.svg; do
-    [ -e "$dir/run/$f" ] && cp "$dir/run/$f" "$PUBLISH/$name/run/"
+  for f in checkpoint/progress.json progress.json log.jsonl curve.svg; do
+    if [ -e "$dir/run/$f" ]; then cp "$dir/run/$f" "$PUBLISH/$name/run/"; fi
   done
 done
 echo "published to $PUBLISH"

@@ -117,7 +117,8 @@ echo '{"stale": "line of a dead run"}' > "$smoke/run/log.jsonl"
 train --episodes 24
 [ -s "$smoke/run/curve.svg" ] || fail "the smoke run drew no curve"
 [ -s "$smoke/weights/ours.bpk" ] || fail "the smoke run exported no weights"
-[ -s "$smoke/run/optimizer.state" ] || fail "the smoke run saved no optimizer state"
+[ -s "$smoke/run/checkpoint/optimizer.state" ] || fail "the smoke run saved no optimizer state in its checkpoint"
+grep -q '"policies":\["ours"\]' "$smoke/weights/index.json" || fail "the export did not list ours in $smoke/weights/index.json"
 [ "$(wc -l < "$smoke/run/log.jsonl")" -eq 2 ] || fail "the fresh smoke log has $(wc -l < "$smoke/run/log.jsonl") lines, not 2"
 # A resumed run continues from the checkpoint instead of starting over, and drops what a killed
 # run logged after its last checkpoint (here a line for update 3 of a checkpoint at update 2).
@@ -149,7 +150,7 @@ cp target/random_test.json "$tables/random.json"
 cp target/oracle_test.json "$tables/oracle.json"
 cp "$smoke/eval.json" "$tables/ours-s1/test.json"
 cp "$smoke/weights/ours.json" "$tables/ours-s1/weights/"
-cp "$smoke/run/progress.json" "$smoke/run/log.jsonl" "$tables/ours-s1/run/"
+cp "$smoke/run/checkpoint/progress.json" "$smoke/run/log.jsonl" "$tables/ours-s1/run/"
 cargo run --release --quiet --bin eval -- --tables "$tables" --curves "$tables/curves.svg" > "$tables/tables.md"
 grep -q "<polyline" "$tables/curves.svg" || fail "the validation curves have no line"
 grep -q "ours s1" "$tables/curves.svg" || fail "the validation curves do not name the smoke run"
@@ -168,6 +169,18 @@ cp "$smoke/weights/ours.json" "$smoke/weights/cut.json"
 expect_error "corrupt or truncated" cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/cut.json" --sample 4
 expect_error "unknown update 'sometimes'" cargo run --release --quiet --bin train -- --update sometimes
 expect_error "the learning rate must be in (0, 1)" cargo run --release --quiet --bin train -- --lr 0
+# A run folder that holds a checkpoint is not restarted over it, and a damaged checkpoint is
+# refused by name, not overwritten.
+smoke_train=(cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2
+  --val-episodes 8 --out "$smoke/weights" --run-dir "$smoke/rounds")
+expect_error "already holds a run's checkpoint" "${smoke_train[@]}" --episodes 24
+head -c 5000 "$smoke/rounds/checkpoint/policy.bpk" > "$smoke/cut.bpk"
+mv "$smoke/cut.bpk" "$smoke/rounds/checkpoint/policy.bpk"
+expect_error "checkpoint/policy.bpk" "${smoke_train[@]}" --episodes 48 --resume
+[ "$(wc -c < "$smoke/rounds/checkpoint/policy.bpk")" -eq 5000 ] || fail "the damaged checkpoint was overwritten"
+
+step "killed training resumes to the uninterrupted run, bit for bit (scripts/kill_resume.sh)"
+scripts/kill_resume.sh target/kill-resume
 
 step "wasm: build, pixels identical to native, render speed under Node"
 cargo build --release --lib --target wasm32-unknown-unknown --no-default-features

@@ -192,3 +192,59 @@ pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<(), String> 
     std::fs::rename(&tmp, path)
         .map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))
 }
+
+/// The list of policies a weights folder offers the page (`index.json`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeightsIndex {
+    pub policies: Vec<String>,
+}
+
+/// File name of a weights folder's [`WeightsIndex`].
+pub const WEIGHTS_INDEX: &str = "index.json";
+
+/// Adds `name` to `dir/index.json` (created when missing), so the page offers the policy just
+/// exported there. An unreadable index is an error, not overwritten.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn add_to_weights_index(dir: &std::path::Path, name: &str) -> Result<(), String> {
+    let path = dir.join(WEIGHTS_INDEX);
+    let mut index = match std::fs::read_to_string(&path) {
+        Ok(text) => serde_json::from_str::<WeightsIndex>(&text).map_err(|e| {
+            format!(
+                "{}: {e} (expected {{\"policies\": [\"ours\", ...]}})",
+                path.display()
+            )
+        })?,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => WeightsIndex::default(),
+        Err(e) => return Err(format!("cannot read {}: {e}", path.display())),
+    };
+    if index.policies.iter().any(|p| p == name) {
+        return Ok(());
+    }
+    index.policies.push(name.to_string());
+    let text = serde_json::to_string(&index).expect("an index serialises") + "\n";
+    write_atomic(&path, text.as_bytes())
+}
+
+#[cfg(test)]
+mod weights_index_tests {
+    use super::*;
+
+    #[test]
+    fn exported_policies_are_listed_once_and_bad_indexes_are_kept() {
+        let dir = std::env::temp_dir().join(format!("spatial-nav-index-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        add_to_weights_index(&dir, "ours").unwrap();
+        add_to_weights_index(&dir, "baseline").unwrap();
+        add_to_weights_index(&dir, "ours").unwrap();
+        let text = std::fs::read_to_string(dir.join(WEIGHTS_INDEX)).unwrap();
+        let index: WeightsIndex = serde_json::from_str(&text).unwrap();
+        assert_eq!(index.policies, ["ours", "baseline"]);
+        std::fs::write(dir.join(WEIGHTS_INDEX), "{\"agents\": []}").unwrap();
+        let err = add_to_weights_index(&dir, "mha").unwrap_err();
+        assert!(err.contains("index.json"), "{err}");
+        let kept = std::fs::read_to_string(dir.join(WEIGHTS_INDEX)).unwrap();
+        assert_eq!(kept, "{\"agents\": []}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -293,6 +293,16 @@ pub struct TrainingSampler {
 }
 
 impl TrainingSampler {
+    /// The draw stream's state (a checkpoint saves it; [`TrainingSampler::set_rng_state`] goes on
+    /// from it).
+    pub fn rng_state(&self) -> u64 {
+        self.rng.state()
+    }
+
+    pub fn set_rng_state(&mut self, state: u64) {
+        self.rng = Rng::new(state);
+    }
+
     pub fn new(worlds: Vec<std::sync::Arc<World>>, seed: u64) -> TrainingSampler {
         assert!(
             !worlds.is_empty(),

@@ -57,6 +57,8 @@ pub mod a2c;
 pub mod amsgrad;
 #[cfg(feature = "learn")]
 pub mod artifacts;
+#[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
+pub mod checkpoint;
 #[cfg(feature = "learn")]
 pub mod encoder;
 #[cfg(feature = "learn")]

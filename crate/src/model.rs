@@ -79,6 +79,12 @@ impl ModelKind {
         }
     }
 
+    /// Whether the model attends over the 7 × 7 grid (every model but the baseline, whose
+    /// attention maps are uniform placeholders).
+    pub fn has_spatial_attention(self) -> bool {
+        self != ModelKind::Baseline
+    }
+
     /// The LSTM's input width d_in.
     pub fn lstm_input(self) -> usize {
         match self {
@@ -469,6 +475,22 @@ impl Policy {
             critic,
             config,
         }
+        .with_numbered_ids()
+    }
+
+    /// Numbers the parameters' ids in visit order. burn draws ids at random and a burnpack
+    /// records them, so without this the same training saved different bytes in every process
+    /// (the kill-and-resume test compares checkpoints byte for byte).
+    fn with_numbered_ids(self) -> Policy {
+        struct Numbered(u64);
+        impl burn::module::ModuleMapper for Numbered {
+            fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+                let (_, value, mapper) = param.consume();
+                self.0 += 1;
+                Param::from_mapped_value(burn::module::ParamId::from(self.0), value, mapper)
+            }
+        }
+        self.map(&mut Numbered(0))
     }
 
     /// One recurrent step. `features` [B, 49, d_v] (row-major cells), `words` [B, d_g].

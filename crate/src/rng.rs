@@ -15,6 +15,11 @@ impl Rng {
         Rng { state: seed }
     }
 
+    /// The stream's state: `Rng::new(r.state())` continues `r` exactly.
+    pub fn state(&self) -> u64 {
+        self.state
+    }
+
     /// A stream derived from a seed and a list of labels (e.g. room, index, purpose).
     pub fn derived(seed: u64, labels: &[u64]) -> Rng {
         let mut s = seed ^ 0x5eed_5eed_5eed_5eed;

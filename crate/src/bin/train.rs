@@ -8,16 +8,17 @@ use burn::tensor::TensorData;
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 use spatial_nav::a2c::{
     a2c_loss, a3c_worker, apply_update, backend_device, curriculum_max_optimal, A3cRecipe,
     A3cShared, A3cUpdate, A3cWorker, UpdateRule,
 };
 use spatial_nav::amsgrad::Amsgrad;
 use spatial_nav::artifacts::{
-    load_encoder, load_policy, module_bytes, write_atomic, ArtifactKind, Manifest,
+    add_to_weights_index, load_encoder, load_policy, module_bytes, write_atomic, ArtifactKind,
+    Manifest,
 };
 use spatial_nav::catalog::ObjectClass;
+use spatial_nav::checkpoint::{self, Checkpoint, Progress};
 use spatial_nav::encoder::{
     normalise_features, supervision_loss, visibility_loss, Encoder, FEATURE_DIM,
 };
@@ -141,20 +142,6 @@ fn parse_lr(s: &str) -> Result<f64, String> {
     } else {
         Err(format!("the learning rate must be in (0, 1), not {s}"))
     }
-}
-
-/// The optimiser state saved beside each checkpoint (`Amsgrad::to_bytes`).
-const OPTIMIZER_STATE: &str = "optimizer.state";
-
-/// Training progress saved with each checkpoint.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-struct Progress {
-    updates: u64,
-    episodes: u64,
-    env_steps: u64,
-    best_val_success: Option<f64>,
-    last_val_success: Option<f64>,
-    elapsed_s: f64,
 }
 
 fn main() {
@@ -553,29 +540,6 @@ fn pretrain_encoder(
 /// Keeps the lines of a resumed run's log up to its checkpoint's update. A run killed between
 /// checkpoints logged updates that the resumed run trains again; kept, they would appear twice.
 /// Rewritten atomically (temp file + rename), like the checkpoints.
-fn trim_log_to_checkpoint(log_path: &Path, updates: u64) -> Result<(), String> {
-    let Ok(text) = std::fs::read_to_string(log_path) else {
-        return Ok(()); // no log yet: nothing to trim
-    };
-    let kept: String = text
-        .lines()
-        .filter(|line| {
-            serde_json::from_str::<serde_json::Value>(line)
-                .ok()
-                .and_then(|v| v.get("update")?.as_u64())
-                .is_some_and(|u| u <= updates)
-        })
-        .flat_map(|line| [line, "\n"])
-        .collect();
-    if kept.len() == text.len() {
-        return Ok(());
-    }
-    let tmp = log_path.with_extension("jsonl.tmp");
-    std::fs::write(&tmp, kept)
-        .and_then(|()| std::fs::rename(&tmp, log_path))
-        .map_err(|e| format!("cannot trim {}: {e}", log_path.display()))
-}
-
 fn validation_subset(n: usize) -> Vec<Episode> {
     let set = fixed_set(Split::Val).expect("committed validation set");
     // Every k-th episode keeps all four room types and all scenes in the subset.
@@ -607,47 +571,51 @@ fn train_policy(
     let mut progress = Progress::default();
     let mut optim = Amsgrad::savn();
     let mut resumed = false;
+    let mut saved_streams = (None, None);
     if args.resume {
-        match read_artifact(&run_dir, "checkpoint")? {
-            Some((m, bytes)) => {
+        match checkpoint::load(&run_dir)? {
+            Some(found) => {
                 resumed = true;
-                policy = load_policy(&m, &bytes, Some(kind), words.id(), &ad)?;
-                let text = std::fs::read_to_string(run_dir.join("progress.json"))
-                    .map_err(|e| format!("checkpoint without progress.json: {e}"))?;
-                progress =
-                    serde_json::from_str(&text).map_err(|e| format!("bad progress.json: {e}"))?;
-                let state_path = run_dir.join(OPTIMIZER_STATE);
-                let ob = std::fs::read(&state_path).map_err(|e| {
-                    format!(
-                        "checkpoint without its optimizer state {}: {e} (a run trained before \
-                         the rounds update kept it in optimizer.bpk, which this version cannot \
-                         continue; start it afresh)",
-                        state_path.display()
-                    )
-                })?;
+                let c = found.checkpoint;
+                policy = load_policy(&c.manifest, &c.weights, Some(kind), words.id(), &ad)
+                    .map_err(|e| format!("{}: {e}", found.path.display()))?;
                 optim = optim
-                    .from_bytes(&ob, &policy)
-                    .map_err(|e| format!("bad optimizer state {}: {e}", state_path.display()))?;
+                    .from_bytes(&c.optimizer, &policy)
+                    .map_err(|e| format!("bad optimizer state in {}: {e}", found.path.display()))?;
+                progress = c.progress;
+                saved_streams = (progress.rng_state, progress.sampler_rng_state);
                 eprintln!(
-                    "resuming at update {} ({} episodes)",
-                    progress.updates, progress.episodes
+                    "resuming at update {} ({} episodes) from {}",
+                    progress.updates,
+                    progress.episodes,
+                    found.path.display()
                 );
             }
             None => eprintln!("no checkpoint in {}: starting fresh", run_dir.display()),
         }
+    } else if checkpoint::exists(&run_dir) {
+        return Err(format!(
+            "{} already holds a run's checkpoint: pass --resume to continue it, or choose              another --run-dir (nothing is overwritten)",
+            run_dir.display()
+        ));
     }
     let params = policy.num_params();
     eprintln!("model {}: {} parameters", kind.name(), params);
     let train_worlds: Vec<Arc<World>> = ids.iter().map(|id| worlds[id].clone()).collect();
-    // The episode stream continues where a resumed run stopped.
+    // The episode and action streams continue where a resumed run stopped: from their saved
+    // states, or (checkpoints saved before those were) from seeds derived from the update.
     let mut sampler =
         TrainingSampler::new(train_worlds.clone(), args.seed ^ (progress.updates << 20));
     let mut rng = Rng::derived(args.seed, &[0xa2c, progress.updates]);
+    if let (Some(r), Some(s)) = saved_streams {
+        rng = Rng::new(r);
+        sampler.set_rng_state(s);
+    }
     let mut cache = FeatureCache::new(encoder.clone(), device.clone());
     let val_eps = validation_subset(args.val_episodes);
     let log_path = run_dir.join("log.jsonl");
     if resumed {
-        trim_log_to_checkpoint(&log_path, progress.updates)?;
+        checkpoint::trim_log_to_checkpoint(&log_path, progress.updates)?;
     }
     // A resumed run continues its log; a fresh one replaces whatever a dead run left there.
     let mut log = std::fs::OpenOptions::new()
@@ -759,7 +727,7 @@ fn train_policy(
                         "loss became {} at update {}; the last good checkpoint is {}",
                         stats.loss,
                         progress.updates,
-                        run_dir.join("checkpoint.bpk").display()
+                        run_dir.join(checkpoint::CHECKPOINT_DIR).display()
                     ));
                 }
                 progress.updates += 1;
@@ -850,14 +818,27 @@ fn train_policy(
                         write_artifact(&run_dir, "best", &m, &bytes)?;
                     }
                     m.best_val_success = progress.best_val_success;
-                    write_artifact(&run_dir, "checkpoint", &m, &bytes)?;
-                    write_atomic(&run_dir.join(OPTIMIZER_STATE), &optim_bytes)?;
-                    write_atomic(
-                        &run_dir.join("progress.json"),
-                        serde_json::to_string_pretty(&progress).unwrap().as_bytes(),
+                    // A2C's streams are saved so a resume draws on as if never stopped; A3C's
+                    // workers race, so their runs resume from derived seeds instead.
+                    if args.workers == 1 {
+                        progress.rng_state = Some(rng.state());
+                        progress.sampler_rng_state = Some(sampler.rng_state());
+                    }
+                    // The log line first: a kill before the checkpoint lands resumes from the
+                    // previous one and trims this line, a kill after keeps it.
+                    writeln!(log, "{line}").map_err(|e| e.to_string())?;
+                    checkpoint::save(
+                        &run_dir,
+                        &Checkpoint {
+                            progress: progress.clone(),
+                            manifest: m,
+                            weights: bytes,
+                            optimizer: optim_bytes,
+                        },
                     )?;
+                } else {
+                    writeln!(log, "{line}").map_err(|e| e.to_string())?;
                 }
-                writeln!(log, "{line}").map_err(|e| e.to_string())?;
             }
             Ok(())
         })();
@@ -869,6 +850,7 @@ fn train_policy(
     // Export the best-validation checkpoint for the page.
     let (m, bytes) = read_artifact(&run_dir, "best")?.ok_or("no validated checkpoint to export")?;
     write_artifact(&args.out, kind.name(), &m, &bytes)?;
+    add_to_weights_index(&args.out, kind.name())?;
     println!(
         "trained {} for {} episodes ({} env steps) in {:.1} min; best validation Success {:.1}%; exported {}",
         kind.name(),
@@ -879,26 +861,4 @@ fn train_policy(
         args.out.join(format!("{}.bpk", kind.name())).display()
     );
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_resumed_log_drops_the_updates_after_its_checkpoint() {
-        let dir = std::env::temp_dir().join(format!("trim-log-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let log = dir.join("log.jsonl");
-        let lines: Vec<String> = (1..=5).map(|u| format!("{{\"update\":{u}}}")).collect();
-        std::fs::write(&log, lines.join("\n") + "\n{\"stale\": true}\n").unwrap();
-        trim_log_to_checkpoint(&log, 3).unwrap();
-        let kept = std::fs::read_to_string(&log).unwrap();
-        assert_eq!(kept, lines[..3].join("\n") + "\n");
-        // A log already at its checkpoint is left as it is; a missing one is not an error.
-        trim_log_to_checkpoint(&log, 3).unwrap();
-        assert_eq!(std::fs::read_to_string(&log).unwrap(), kept);
-        std::fs::remove_dir_all(&dir).unwrap();
-        trim_log_to_checkpoint(&log, 3).unwrap();
-    }
 }
