@@ -6,7 +6,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v node >/dev/null 2>&1 || { echo "node (>= 18) is required to serve the page" >&2; exit 1; }
 scripts/build_web.sh
-for f in encoder ours baseline; do
-  test -s "web/weights/$f.bpk" || echo "warning: web/weights/$f.bpk is missing; the page will say so" >&2
-done
+test -s web/weights/encoder.bpk || echo "warning: web/weights/encoder.bpk is missing; the page will say so" >&2
+test -s web/weights/index.json || echo "warning: web/weights/index.json (the list of trained agents) is missing; the page will say so" >&2
 exec node scripts/serve.mjs "${PORT:-8000}"

@@ -67,6 +67,13 @@ try {
   const { page, errors } = await openPage();
   const agents = await page.$$eval('#agent-a option', (os) => os.map((o) => o.value));
   check(agents.includes('ours') && agents.includes('baseline'), `trained agents offered (${agents.join(', ')})`);
+  check(await page.$eval('#agent-a', (s) => s.value) === 'ours', 'the default agent is ours, the best-validated agent with attention');
+  // On load the default episode plays by itself, attention included; Start was disabled until then.
+  await page.waitForFunction(() => window.spatialNav.panels[0].views.length > 3, null, { timeout: 60000 });
+  const auto = await page.evaluate(() => window.spatialNav.panels[0].views);
+  check(auto.slice(1).every((v) => v.maps), `the default episode plays by itself with its attention (${auto.length - 1} steps so far)`);
+  const html = await (await page.request.get(url)).text();
+  check(/<button id="start" disabled>/.test(html), 'Start is disabled until the page is ready');
 
   // A trained agent on a fixed test episode whose native trajectory is long enough to watch.
   await page.selectOption('#agent-a', 'ours');

@@ -44,7 +44,19 @@ async function loadWeights() {
     showError(`Could not load the encoder weights (${e.message}). Trained agents are unavailable; random, oracle and human play still work.`);
     return;
   }
-  for (const name of ['ours', 'baseline']) {
+  // The agents on offer are the policies the weights folder lists (train --out adds each one).
+  let names = [];
+  try {
+    const index = await (await fetchOk('weights/index.json')).json();
+    if (!Array.isArray(index.policies) || !index.policies.every((n) => typeof n === 'string')) {
+      throw new Error('expected {"policies": ["name", ...]}');
+    }
+    names = index.policies;
+  } catch (e) {
+    state.weightErrors.push(`index: ${e.message}`);
+    showError(`Could not read the list of trained agents, weights/index.json (${e.message}); random, oracle and human play still work.`);
+  }
+  for (const name of names) {
     try {
       const [m, b] = await loadPair(`weights/${name}`);
       state.policies.push(JSON.parse(state.nav.loadPolicy(m, b)));
@@ -53,6 +65,13 @@ async function loadWeights() {
       showError(`Could not load the '${name}' weights (${e.message}); that agent is unavailable.`);
     }
   }
+}
+
+/// The page's default agent: the loaded policy with spatial attention that validated best.
+function defaultAgent() {
+  const attending = state.policies.filter((p) => p.attention);
+  attending.sort((p, q) => (q.best_val_success ?? -1) - (p.best_val_success ?? -1));
+  return attending[0]?.name ?? state.policies[0]?.name ?? 'random';
 }
 
 function fillSelect(sel, values, labels = values, keep = true) {
@@ -79,12 +98,15 @@ function setupControls() {
     return p ? `${a} (${(p.parameters / 1e6).toFixed(2)}M params, ${p.training_episodes} episodes)` : a;
   };
   fillSelect($('agent-a'), agents, agents.map(label));
+  $('agent-a').value = defaultAgent();
   const others = agents.filter((a) => a !== 'human');
   fillSelect($('agent-b'), others, others.map(label));
-  if (agents.includes('baseline')) $('agent-b').value = 'baseline';
-  else if (others.includes('random')) $('agent-b').value = 'random';
+  // Side by side compares the default agent with another trained one, else with random.
+  const rival = state.policies.map((p) => p.name).find((n) => n !== $('agent-a').value);
+  $('agent-b').value = rival ?? 'random';
   const evalAgents = agents.filter((a) => a !== 'human');
   fillSelect($('eval-agent'), evalAgents, evalAgents.map(label));
+  $('eval-agent').value = $('agent-a').value;
   $('speed').addEventListener('input', () => { $('speed-label').textContent = $('speed').value; });
   $('side-by-side').addEventListener('change', () => { $('panel-b').hidden = !$('side-by-side').checked; });
   const describe = () => {
@@ -412,8 +434,12 @@ async function main() {
   state.panels = [makePanel($('panel-a')), makePanel($('panel-b'))];
   setupControls();
   const loaded = state.policies.map((p) => p.name).join(', ') || 'no trained agents';
-  setStatus(`Ready (${loaded}). Choose an episode and press Start.`);
+  $('start').disabled = false;
   document.body.dataset.ready = '1';
+  // The default episode plays by itself, so the attention moves before the visitor does
+  // anything; Pause (or any control) stops it.
+  guard(() => { startEpisode(); play(); });
+  setStatus(`Ready (${loaded}): ${$('agent-a').value} plays ${$('split').value} episode ${$('episode-index').value}. Pause, or choose another episode and press Start.`);
 }
 
 main();

@@ -42,6 +42,8 @@ pub struct PolicyInfo {
     pub parameters: usize,
     pub training_episodes: u64,
     pub best_val_success: Option<f64>,
+    /// Whether it has spatial attention to paint (the page's default agent is one that does).
+    pub attention: bool,
 }
 
 /// One fixed episode as the page lists it.
@@ -123,6 +125,7 @@ impl App {
             parameters: policy.num_params(),
             training_episodes: m.training_episodes,
             best_val_success: m.best_val_success,
+            attention: policy.config.kind.has_spatial_attention(),
         };
         self.policies.insert(
             info.name.clone(),

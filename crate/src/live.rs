@@ -216,14 +216,17 @@ impl LiveRun {
                 let a = Action::ALL[sample_action(&probs, &mut self.rng)];
                 let m = &out.maps;
                 // The baseline has no attention: its uniform placeholder maps are not shown.
-                let has_attention = policy.config.kind != crate::model::ModelKind::Baseline;
-                let maps = has_attention.then(|| MapsView {
-                    p: to_vec(m.p.clone()),
-                    p_g: to_vec(m.p_g.clone()),
-                    p_a: to_vec(m.p_a.clone()),
-                    p_m: to_vec(m.p_m.clone()),
-                    beta: to_vec(m.beta.clone()),
-                });
+                let maps = policy
+                    .config
+                    .kind
+                    .has_spatial_attention()
+                    .then(|| MapsView {
+                        p: to_vec(m.p.clone()),
+                        p_g: to_vec(m.p_g.clone()),
+                        p_a: to_vec(m.p_a.clone()),
+                        p_m: to_vec(m.p_m.clone()),
+                        beta: to_vec(m.beta.clone()),
+                    });
                 **recurrent = out.state;
                 (a, Some(probs), maps)
             }
