@@ -77,7 +77,7 @@ try {
 
   // A trained agent on a fixed test episode whose native trajectory is long enough to watch.
   await page.selectOption('#agent-a', 'ours');
-  await page.fill('#episode-index', process.env.EPISODE || '40');
+  await page.fill('#episode-index', process.env.EPISODE || '76');
   await playToEnd(page);
   const a = await page.evaluate(() => window.spatialNav.panels[0].views);
   check(a.length >= 2 && a.at(-1).done, `ours played test episode to the end (${a.length - 1} steps)`);
