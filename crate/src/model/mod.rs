@@ -7,9 +7,14 @@ use crate::rules::Action;
 pub use crate::tape::InputTape;
 use burn::module::Param;
 use burn::prelude::*;
-use burn::tensor::activation::{relu, sigmoid, softmax};
+use burn::tensor::activation::{relu, softmax};
 use burn::tensor::TensorData;
 use serde::{Deserialize, Serialize};
+
+mod attention;
+mod layers;
+pub use attention::*;
+pub use layers::{Dense, LstmCell};
 
 /// Cells of the 7×7 grid.
 pub const CELLS: usize = 49;
@@ -113,171 +118,6 @@ pub struct ModelConfig {
     pub word_dim: usize,
 }
 
-/// A linear map initialised like SAVN's `weights_init` (uniform ±√(6/(fan_in+fan_out)), zero
-/// bias), or with normalised columns of a given norm for the actor and critic.
-#[derive(Module, Debug)]
-pub struct Dense {
-    pub weight: Param<Tensor<2>>,
-    pub bias: Param<Tensor<1>>,
-}
-
-impl Dense {
-    fn uniform(rng: &mut Rng, d_in: usize, d_out: usize, device: &Device) -> Dense {
-        let bound = (6.0 / (d_in + d_out) as f32).sqrt();
-        let w: Vec<f32> = (0..d_in * d_out)
-            .map(|_| rng.range(-bound, bound))
-            .collect();
-        Dense::from_parts(w, vec![0.0; d_out], d_in, d_out, device)
-    }
-
-    /// SAVN's `normalized_columns_initializer`: every output unit's weights have norm `std`.
-    fn normalised_columns(
-        rng: &mut Rng,
-        d_in: usize,
-        d_out: usize,
-        std: f32,
-        device: &Device,
-    ) -> Dense {
-        let mut w: Vec<f32> = (0..d_in * d_out).map(|_| gaussian(rng)).collect();
-        for o in 0..d_out {
-            let norm: f32 = (0..d_in)
-                .map(|i| w[i * d_out + o] * w[i * d_out + o])
-                .sum::<f32>()
-                .sqrt();
-            for i in 0..d_in {
-                w[i * d_out + o] *= std / norm;
-            }
-        }
-        Dense::from_parts(w, vec![0.0; d_out], d_in, d_out, device)
-    }
-
-    fn from_parts(w: Vec<f32>, b: Vec<f32>, d_in: usize, d_out: usize, device: &Device) -> Dense {
-        Dense {
-            weight: Param::from_tensor(Tensor::from_data(
-                TensorData::new(w, [d_in, d_out]),
-                device,
-            )),
-            bias: Param::from_tensor(Tensor::from_data(TensorData::new(b, [d_out]), device)),
-        }
-    }
-
-    pub fn forward<const D: usize>(&self, x: Tensor<D>) -> Tensor<D> {
-        burn::tensor::module::linear(x, self.weight.val(), Some(self.bias.val()))
-    }
-
-    /// [`Dense::forward`], through the tape when there is one.
-    pub fn forward_taped<const D: usize>(
-        &self,
-        x: Tensor<D>,
-        tape: &mut Option<&mut InputTape>,
-    ) -> Tensor<D> {
-        match tape {
-            Some(t) => t.linear(&self.weight, &self.bias, x),
-            None => self.forward(x),
-        }
-    }
-}
-
-/// Standard normal by Box–Muller from the portable stream.
-fn gaussian(rng: &mut Rng) -> f32 {
-    let u1 = rng.unit_f32().max(1e-7);
-    let u2 = rng.unit_f32();
-    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f32::consts::PI * u2).cos()
-}
-
-/// LSTMCell(d_in, 512) with the four gates in one matmul each for input and hidden
-/// (PyTorch's gate order i, f, g, o; biases zero as SAVN sets them).
-#[derive(Module, Debug)]
-pub struct LstmCell {
-    pub w_ih: Param<Tensor<2>>,
-    pub w_hh: Param<Tensor<2>>,
-    pub bias: Param<Tensor<1>>,
-}
-
-impl LstmCell {
-    fn new(rng: &mut Rng, d_in: usize, device: &Device) -> LstmCell {
-        let k = 1.0 / (HIDDEN as f32).sqrt();
-        let w_ih: Vec<f32> = (0..d_in * 4 * HIDDEN).map(|_| rng.range(-k, k)).collect();
-        let w_hh: Vec<f32> = (0..HIDDEN * 4 * HIDDEN).map(|_| rng.range(-k, k)).collect();
-        LstmCell {
-            w_ih: Param::from_tensor(Tensor::from_data(
-                TensorData::new(w_ih, [d_in, 4 * HIDDEN]),
-                device,
-            )),
-            w_hh: Param::from_tensor(Tensor::from_data(
-                TensorData::new(w_hh, [HIDDEN, 4 * HIDDEN]),
-                device,
-            )),
-            bias: Param::from_tensor(Tensor::zeros([4 * HIDDEN], device)),
-        }
-    }
-
-    /// One step: (h, c) from input `x` [B, d_in] and the previous (h, c) [B, 512].
-    /// With a tape, the weights' gradients are left to the tape ([`InputTape`]).
-    pub fn forward(
-        &self,
-        x: Tensor<2>,
-        h: Tensor<2>,
-        c: Tensor<2>,
-        tape: Option<&mut InputTape>,
-    ) -> (Tensor<2>, Tensor<2>) {
-        let gates = match tape {
-            None => {
-                x.matmul(self.w_ih.val())
-                    + h.matmul(self.w_hh.val())
-                    + self.bias.val().unsqueeze_dim(0)
-            }
-            Some(tape) => tape.lstm_gates(&self.w_ih, &self.w_hh, &self.bias, x, h),
-        };
-        let mut parts = gates.chunk(4, 1).into_iter();
-        let (i, f, g, o) = (
-            parts.next().unwrap(),
-            parts.next().unwrap(),
-            parts.next().unwrap(),
-            parts.next().unwrap(),
-        );
-        let c_next = sigmoid(f) * c + sigmoid(i) * g.tanh();
-        let h_next = sigmoid(o) * c_next.clone().tanh();
-        (h_next, c_next)
-    }
-}
-
-/// The paper's attention units (eqs. 2–9), used by ours and the ablations.
-#[derive(Module, Debug)]
-pub struct SpatialAttention {
-    pub w_v: Dense,
-    /// Absent in the ablation that removes the term (so its parameters are not counted).
-    pub w_g: Option<Dense>,
-    pub w_a: Option<Dense>,
-    pub w_m: Option<Dense>,
-    /// Absent when β is fixed to 1.
-    pub w_beta: Option<Dense>,
-}
-
-/// Baseline's embedding (SAVN's non-adaptive A3C).
-#[derive(Module, Debug)]
-pub struct BaselineEmbed {
-    pub conv1: Dense,
-    pub word: Dense,
-    pub action: Dense,
-    pub conv2: Dense,
-}
-
-/// Multi-head attention ablation: 3 queries (target, action, memory) over the 49 cells.
-#[derive(Module, Debug)]
-pub struct MhaEmbed {
-    pub w_v: Dense,
-    pub w_g: Dense,
-    pub w_a: Dense,
-    pub w_m: Dense,
-    pub q: Dense,
-    pub k: Dense,
-    pub v: Dense,
-    pub out: Dense,
-}
-
-pub const MHA_HEADS: usize = 4;
-
 /// A policy: one of the embeddings, the LSTM, actor and critic.
 #[derive(Module, Debug)]
 pub struct Policy {
@@ -352,76 +192,6 @@ pub struct AttentionMaps {
     pub p_a: Tensor<2>,
     pub p_m: Tensor<2>,
     pub beta: Tensor<2>,
-}
-
-/// L2-normalises over the last dimension. The ε inside the root keeps the gradient finite
-/// at zero vectors (the first step's u_a and h are zeros), where √ has an infinite slope.
-fn l2_normalise<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    let norm = (x.clone().powf_scalar(2.0).sum_dim(D - 1) + 1e-12).sqrt();
-    x / norm
-}
-
-/// Inverted dropout with a mask drawn from the portable stream (same on every backend).
-fn dropout<const D: usize>(x: Tensor<D>, rng: Option<&mut Rng>) -> Tensor<D> {
-    let Some(rng) = rng else { return x };
-    let shape = x.shape();
-    let n = shape.num_elements();
-    let keep = 1.0 / (1.0 - DROPOUT as f32);
-    let mask: Vec<f32> = (0..n)
-        .map(|_| {
-            if rng.unit_f32() < DROPOUT as f32 {
-                0.0
-            } else {
-                keep
-            }
-        })
-        .collect();
-    let device = x.device();
-    x * Tensor::<D>::from_data(TensorData::new(mask, shape), &device)
-}
-
-/// Eqs. 3, 5, 7: cosine potential of each cell with a query: φ(i,j) = ⟨ŝ_ij, q̂⟩. `s_hat` is
-/// [B, 49, d] (normalised), `q_hat` [B, d] (normalised); returns [B, 49].
-pub fn cosine_potential(s_hat: Tensor<3>, q_hat: Tensor<2>) -> Tensor<2> {
-    let [b, n, _] = s_hat.dims();
-    s_hat.matmul(q_hat.unsqueeze_dim(2)).reshape([b, n])
-}
-
-/// Eqs. 4, 6, 8: a unit's attention distribution, softmax of its potential over the cells.
-pub fn unit_attention(phi: Tensor<2>) -> Tensor<2> {
-    softmax(phi, 1)
-}
-
-/// Eq. 9: the fused attention p ∝ p_g^β_g · p_a^β_a · p_m^β_m, computed as the softmax of the
-/// β-weighted sum of the potentials (the normalisers cancel). `phis` [B, 49] each, `beta` [B, 3];
-/// a `None` term is left out (the ablations).
-pub fn fused_attention(phis: [Option<Tensor<2>>; 3], beta: Tensor<2>) -> Tensor<2> {
-    let mut sum: Option<Tensor<2>> = None;
-    for (k, phi) in phis.into_iter().enumerate() {
-        if let Some(phi) = phi {
-            let b_k = beta.clone().narrow(1, k, 1);
-            let term = phi * b_k;
-            sum = Some(match sum {
-                Some(s) => s + term,
-                None => term,
-            });
-        }
-    }
-    softmax(sum.expect("at least one attention term"), 1)
-}
-
-/// Scale of the attended embedding: n_v² = 49, so that uniform attention passes ReLU(s)
-/// unchanged. Eq. 2 as written feeds p · ReLU(s), about 1/49 of ReLU(s), into an LSTM initialised
-/// for unit-scale inputs; at our budget (~1% of the paper's episodes) such a policy never came
-/// to depend on the image (a run of 30k episodes ended at Random's Success, entropy ≈ ln 6).
-/// The factor is a reparametrisation of W_ih (the same function class), not a new term.
-pub const ATTENDED_SCALE: f32 = CELLS as f32;
-
-/// Eq. 2: the attended embedding v̂_ij = p(i,j) · ReLU(s_ij), flattened to [B, 49·d] (times
-/// `ATTENDED_SCALE`).
-pub fn attended_embedding(p: Tensor<2>, s: Tensor<3>) -> Tensor<2> {
-    let [b, n, d] = s.dims();
-    (relu(s) * p.unsqueeze_dim(2) * ATTENDED_SCALE).reshape([b, n * d])
 }
 
 impl Policy {
