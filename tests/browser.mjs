@@ -95,6 +95,8 @@ try {
   check(await canvasColours(page, '#panel-a .beta') > 2, 'the β chart is drawn');
   const resultText = await page.textContent('#panel-a .result');
   check(/SPL/.test(resultText), `the result panel shows the outcome ("${resultText.trim()}")`);
+  const wantL = await page.evaluate((i) => window.spatialNav.episodes.test[i].L, Number(process.env.EPISODE || '76'));
+  check(a.at(-1).L === wantL && resultText.includes(`L = ${wantL}`), `the step JSON and the result panel spell L = ${wantL} as the episode list does`);
   await page.screenshot({ path: join(shots, 'episode.png'), fullPage: true });
 
   // Side by side: ours and the baseline on the same episode, both paths on one map.

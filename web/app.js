@@ -294,12 +294,12 @@ function drawPanel(p) {
   }
   drawProbs(p, v);
   drawBeta(p);
-  const steps = `step ${v.step} / ${v.cap} · L = ${v.L ?? v.optimal}`;
+  const steps = `step ${v.step} / ${v.cap} · L = ${v.L}`;
   const seen = v.target_visible ? ' · target visible' : '';
   let out = `${steps}${seen}`;
   if (v.action) out += ` · last action ${v.action}${v.action_ok ? '' : ' (blocked)'}`;
   if (v.done) {
-    out += `<br><span class="${v.success ? 'ok' : 'fail'}">${v.success ? 'Success' : 'Failure'}</span> · P = ${v.step} · L = ${v.optimal} · SPL = ${(100 * v.spl).toFixed(1)}%`;
+    out += `<br><span class="${v.success ? 'ok' : 'fail'}">${v.success ? 'Success' : 'Failure'}</span> · P = ${v.step} · L = ${v.L} · SPL = ${(100 * v.spl).toFixed(1)}%`;
   }
   p.result.innerHTML = out;
 }

@@ -69,7 +69,8 @@ pub struct StepView {
     pub target_visible: bool,
     pub done: bool,
     pub success: bool,
-    /// Optimal length L.
+    /// Optimal length L ("L" in the JSON, as in the episode list and `eval --trace`).
+    #[serde(rename = "L")]
     pub optimal: u32,
     pub spl: f64,
     pub cap: u32,
