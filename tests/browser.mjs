@@ -122,6 +122,17 @@ try {
   await page.keyboard.press('Enter');
   const stats = await page.textContent('#human-stats');
   check(/1 episode/.test(stats), `the human's score is kept ("${stats}")`);
+  // Side by side with a trained agent, it takes a step for each of the human's.
+  await page.check('#side-by-side');
+  await page.selectOption('#agent-b', 'ours');
+  await page.click('#start');
+  await page.keyboard.press('ArrowLeft');
+  await page.keyboard.press('ArrowRight');
+  const paired = await page.evaluate(() => window.spatialNav.panels.map((p) => p.views.length - 1));
+  // (1 step when ours chose Done at once; 0 if B did not step.)
+  check(paired[0] === 2 && paired[1] >= 1 && paired[1] <= 2,
+    `side by side, ours steps with the human (${paired[1]} steps for the human's ${paired[0]})`);
+  await page.uncheck('#side-by-side');
 
   // The evaluator in its worker.
   await page.selectOption('#eval-agent', 'ours');

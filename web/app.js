@@ -238,7 +238,12 @@ function onKey(e) {
   if (['INPUT', 'SELECT'].includes(document.activeElement?.tagName) && e.key !== 'Enter') return;
   e.preventDefault();
   guard(() => {
-    if (stepPanel(a, action)) drawAll();
+    if (stepPanel(a, action)) {
+      // Side by side, the other agent takes one step for each of the human's.
+      const b = state.panels[1];
+      if ($('side-by-side').checked && b.agent !== 'human') stepPanel(b);
+      drawAll();
+    }
     const v = a.views.at(-1);
     if (v.done) setStatus(v.success ? 'Found it! Press Start for another episode.' : 'Not this time. Press Start to try again.');
   });
