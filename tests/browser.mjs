@@ -186,6 +186,40 @@ try {
   const steps = await broken.page.evaluate(() => window.spatialNav.panels[0].views.length);
   check(steps === 2, 'and plays with them');
   await broken.page.screenshot({ path: join(shots, 'missing_weights.png') });
+
+  // A manifest of the wrong shape, a burnpack cut mid-tensor, then bad numbers in the boxes:
+  // each gives a message, nothing throws, and the page still plays.
+  const odd = await openPage({
+    pattern: /weights\/(ours\.json|baseline\.bpk)$/,
+    handler: async (r) => {
+      if (r.request().url().endsWith('ours.json')) return r.fulfill({ status: 200, body: '{"hello": "world"}' });
+      const real = await r.fetch();
+      const body = await real.body();
+      return r.fulfill({ response: real, body: body.subarray(0, Math.floor(body.length / 2)) });
+    },
+  });
+  const oddMsg = await odd.page.textContent('#errors');
+  check(/'ours'/.test(oddMsg) && /manifest/.test(oddMsg), 'a manifest of the wrong shape is reported');
+  check(/'baseline'/.test(oddMsg) && /corrupt or truncated/.test(oddMsg), 'a burnpack cut mid-tensor is reported');
+  await odd.page.selectOption('#agent-a', 'oracle');
+  await odd.page.fill('#episode-index', '5000');
+  await odd.page.click('#start');
+  check(/test episode number must be a whole number from 0 to 999, not '5000'/.test(await odd.page.textContent('#errors')),
+    'an episode number out of range is refused with a message');
+  await odd.page.check('input[name=mode][value=custom]');
+  for (const bad of ['', '1.5', '-3']) {
+    await odd.page.evaluate((v) => { document.getElementById('seed').value = v; }, bad);
+    await odd.page.click('#start');
+  }
+  const seedMsg = await odd.page.textContent('#errors');
+  check(/start seed must be a whole number/.test(seedMsg) && /not '1.5'/.test(seedMsg) && /not '-3'/.test(seedMsg),
+    'an empty, fractional or negative start seed is refused with a message');
+  await odd.page.fill('#seed', '7');
+  await odd.page.click('#start');
+  await odd.page.click('#step');
+  check(await odd.page.evaluate(() => window.spatialNav.panels[0].views.length) === 2, 'the page still plays after the bad input');
+  check(odd.errors.length === 0, `no uncaught errors in the console${odd.errors.length ? `: ${odd.errors.join(' | ')}` : ''}`);
+  console.log(`  messages: ${(await odd.page.textContent('#errors')).trim().replace(/\n/g, ' | ')}`);
   console.log(`screenshots in ${shots}`);
 } finally {
   await context.close();

@@ -121,7 +121,7 @@ function setupControls() {
   describe();
   $('start').addEventListener('click', () => guard(startEpisode));
   $('step').addEventListener('click', () => guard(() => { pause(); stepAll(); }));
-  $('play').addEventListener('click', () => (state.playing ? pause() : play()));
+  $('play').addEventListener('click', () => (state.playing ? pause() : guard(play)));
   document.addEventListener('keydown', onKey);
   $('eval-run').addEventListener('click', runEvaluator);
 }
@@ -154,20 +154,37 @@ function activePanels() {
   return $('side-by-side').checked ? state.panels : state.panels.slice(0, 1);
 }
 
+/// The episode number or start seed typed in the boxes, checked before anything is closed.
+function episodeChoice(mode) {
+  const whole = (raw, max, what) => {
+    const v = Number(raw);
+    if (raw.trim() === '' || !Number.isInteger(v) || v < 0 || v > max) {
+      throw new Error(`The ${what} must be a whole number from 0 to ${max}, not '${raw}'.`);
+    }
+    return v;
+  };
+  if (mode === 'fixed') {
+    const eps = state.episodes[$('split').value];
+    return whole($('episode-index').value, eps.length - 1, `${$('split').value} episode number`);
+  }
+  return whole($('seed').value, 2 ** 32 - 1, 'start seed');
+}
+
 function startEpisode() {
   pause();
+  const mode = document.querySelector('input[name=mode]:checked').value;
+  const choice = episodeChoice(mode);
   for (const p of state.panels) {
     if (p.run !== null) state.nav.close(p.run);
     p.run = null; p.views = [];
   }
-  const mode = document.querySelector('input[name=mode]:checked').value;
   const agents = [$('agent-a').value, $('agent-b').value];
   activePanels().forEach((p, k) => {
     p.agent = agents[k];
     if (mode === 'fixed') {
-      p.run = state.nav.startFixed(p.agent, $('split').value, Number($('episode-index').value));
+      p.run = state.nav.startFixed(p.agent, $('split').value, choice);
     } else {
-      p.run = state.nav.startCustom(p.agent, $('scene').value, $('target').value, undefined, undefined, undefined, Number($('seed').value) >>> 0);
+      p.run = state.nav.startCustom(p.agent, $('scene').value, $('target').value, undefined, undefined, undefined, choice);
     }
     p.views.push(JSON.parse(state.nav.view(p.run)));
     p.name.textContent = `${k === 0 ? 'A' : 'B'}: ${p.agent}`;
