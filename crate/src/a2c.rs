@@ -188,9 +188,9 @@ pub fn a2c_loss(
     let ent_t = Tensor::cat(entropies, 0);
     let val_t = Tensor::cat(values, 0);
     let n = n_envs as f32;
-    let policy_loss = (-(logp_t * adv_t) - ent_t.clone() * 0.01).sum();
+    let policy_loss = (-(logp_t * adv_t) - ent_t.clone() * ENTROPY_COEF).sum();
     let value_loss = ((ret_t - val_t).powf_scalar(2.0) * 0.5).sum();
-    let loss = policy_loss.clone() + value_loss.clone() * 0.5;
+    let loss = policy_loss.clone() + value_loss.clone() * VALUE_LOSS_COEF;
     // The statistics are per episode (the mean update's loss).
     let stats = UpdateStats {
         episodes: n_envs,
@@ -257,6 +257,12 @@ pub fn synthetic_loss(
 
 /// SAVN's gradient-norm bound.
 pub const MAX_GRAD_NORM: f32 = 100.0;
+
+/// SAVN's entropy bonus β_H in the policy loss −log π · A − β_H · H.
+pub const ENTROPY_COEF: f32 = 0.01;
+
+/// SAVN's weight of the value loss ½ (R − V)² in the total loss.
+pub const VALUE_LOSS_COEF: f32 = 0.5;
 
 /// How a round's episodes update the parameters (`train --update`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

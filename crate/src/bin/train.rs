@@ -144,6 +144,11 @@ fn parse_lr(s: &str) -> Result<f64, String> {
     }
 }
 
+/// Seed of validation's per-episode action streams (the same checks in every run).
+const VALIDATION_SEED: u64 = 7;
+/// Validation episodes played at a time (a finished one's slot takes the next).
+const VALIDATION_BATCH: usize = 50;
+
 fn main() {
     if let Err(e) = run(Args::parse()) {
         eprintln!("error: {e}");
@@ -793,8 +798,8 @@ fn train_policy(
                         words,
                         worlds,
                         &val_eps,
-                        7,
-                        50,
+                        VALIDATION_SEED,
+                        VALIDATION_BATCH,
                         device,
                         |_| {},
                     )
