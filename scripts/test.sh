@@ -169,6 +169,9 @@ cp "$smoke/weights/ours.json" "$smoke/weights/cut.json"
 expect_error "corrupt or truncated" cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/cut.json" --sample 4
 expect_error "unknown update 'sometimes'" cargo run --release --quiet --bin train -- --update sometimes
 expect_error "the learning rate must be in (0, 1)" cargo run --release --quiet --bin train -- --lr 0
+expect_error "unknown model 'nope'" cargo run --release --quiet --bin train -- --model nope
+expect_error "possible values: all, encoder, policy" cargo run --release --quiet --bin train -- --stage sometimes
+expect_error "possible values: flex, ndarray" cargo run --release --quiet --bin train -- --backend gpu
 # A run folder that holds a checkpoint is not restarted over it, and a damaged checkpoint is
 # refused by name, not overwritten.
 smoke_train=(cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2

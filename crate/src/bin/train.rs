@@ -48,8 +48,8 @@ use std::time::Instant;
 )]
 struct Args {
     /// Policy: ours, baseline, no-target, no-action, no-memory, beta1, mha, concat.
-    #[arg(long, default_value = "ours")]
-    model: String,
+    #[arg(long, default_value = "ours", value_parser = ModelKind::parse)]
+    model: ModelKind,
     /// Seed of the policy's initialisation, dropout and the training episode stream.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -60,8 +60,8 @@ struct Args {
     #[arg(long, default_value_t = 70.0)]
     max_minutes: f64,
     /// What to run: all (encoder if missing, then policy), encoder, or policy.
-    #[arg(long, default_value = "all")]
-    stage: String,
+    #[arg(long, value_enum, default_value_t = Stage::All)]
+    stage: Stage,
     /// Folder the page loads weights from: <out>/<model>.bpk + .json and encoder.bpk + .json.
     #[arg(long, default_value = "web/weights")]
     out: PathBuf,
@@ -72,7 +72,7 @@ struct Args {
     #[arg(long)]
     resume: bool,
     /// Compute backend: flex or ndarray.
-    #[arg(long, default_value = "flex")]
+    #[arg(long, default_value = "flex", value_parser = ["flex", "ndarray"])]
     backend: String,
     /// Synchronous environments per update.
     #[arg(long, default_value_t = 12)]
@@ -117,6 +117,17 @@ struct Args {
     /// Encoder pretraining epochs.
     #[arg(long, default_value_t = 8)]
     encoder_epochs: usize,
+}
+
+/// `--stage`: what a call of `train` runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Stage {
+    /// Pretrain the encoder when the weights folder has none, then train the policy.
+    All,
+    /// Pretrain the encoder (again) and stop.
+    Encoder,
+    /// Train the policy on the weights folder's encoder (pretrained first when missing).
+    Policy,
 }
 
 fn parse_update(s: &str) -> Result<UpdateRule, String> {
@@ -239,7 +250,7 @@ fn write_curve(run_dir: &std::path::Path, kind: ModelKind, seed: u64) -> Result<
 }
 
 fn run(args: Args) -> Result<(), String> {
-    let kind = ModelKind::parse(&args.model)?;
+    let kind = args.model;
     if args.replot {
         let run_dir = run_dir_of(&args, kind);
         write_curve(&run_dir, kind, args.seed)?;
@@ -247,12 +258,6 @@ fn run(args: Args) -> Result<(), String> {
         return Ok(());
     }
     let device = backend_device(&args.backend)?;
-    if !["all", "encoder", "policy"].contains(&args.stage.as_str()) {
-        return Err(format!(
-            "unknown stage '{}' (expected all, encoder or policy)",
-            args.stage
-        ));
-    }
     if args.workers == 0 || args.envs == 0 {
         return Err("--workers and --envs must be at least 1".into());
     }
@@ -280,8 +285,8 @@ fn run(args: Args) -> Result<(), String> {
     let worlds = build_worlds(&all_ids);
     eprintln!("scenes ready in {:.1}s", t0.elapsed().as_secs_f64());
 
-    let encoder = match (args.stage.as_str(), read_artifact(&args.out, "encoder")?) {
-        ("encoder", _) | (_, None) => {
+    let encoder = match (args.stage, read_artifact(&args.out, "encoder")?) {
+        (Stage::Encoder, _) | (_, None) => {
             let (enc, acc, mae) = pretrain_encoder(&args, &worlds, &ids, &device)?;
             let bytes = module_bytes(enc.clone());
             let mut m = Manifest::new(ArtifactKind::Encoder, &bytes, enc.num_params());
@@ -303,7 +308,7 @@ fn run(args: Args) -> Result<(), String> {
             enc
         }
     };
-    if args.stage == "encoder" {
+    if args.stage == Stage::Encoder {
         return Ok(());
     }
     let encoder_sha = read_artifact(&args.out, "encoder")?
