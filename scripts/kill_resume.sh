@@ -22,7 +22,8 @@ args=(--stage policy --scenes-per-room 1 --episodes 240 --val-every 3 --val-epis
 "$bin" "${args[@]}" --out "$root/ref-weights" --run-dir "$root/ref" >"$root/ref.log" 2>&1 ||
   fail "the uninterrupted run failed: $(tail -3 "$root/ref.log")"
 
-killed() { "$bin" "${args[@]}" --out "$root/killed-weights" --run-dir "$root/killed" --resume >>"$root/killed.log" 2>&1; }
+resume=("$bin" "${args[@]}" --out "$root/killed-weights" --run-dir "$root/killed" --resume)
+killed() { "${resume[@]}" >>"$root/killed.log" 2>&1; }
 stops=0
 # Aborts inside a save: after its files, and between its two renames (the second save: the
 # first has no old folder to move aside).
@@ -40,7 +41,7 @@ for _ in $(seq "$kills"); do
   [ "$done_updates" -lt $((updates - 1)) ] || break
   target=$((done_updates + 1 + RANDOM % (updates - 1 - done_updates)))
   # exec: the background job's pid is the trainer's, so the SIGKILL reaches it.
-  (exec "$bin" "${args[@]}" --out "$root/killed-weights" --run-dir "$root/killed" --resume >>"$root/killed.log" 2>&1) &
+  (exec "${resume[@]}" >>"$root/killed.log" 2>&1) &
   pid=$!
   while kill -0 "$pid" 2>/dev/null && [ "$(wc -l < "$root/killed/log.jsonl" 2>/dev/null || echo 0)" -lt "$target" ]; do
     sleep 0.05

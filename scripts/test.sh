@@ -174,12 +174,10 @@ expect_error "possible values: all, encoder, policy" cargo run --release --quiet
 expect_error "possible values: flex, ndarray" cargo run --release --quiet --bin train -- --backend gpu
 # A run folder that holds a checkpoint is not restarted over it, and a damaged checkpoint is
 # refused by name, not overwritten.
-smoke_train=(cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2
-  --val-episodes 8 --out "$smoke/weights" --run-dir "$smoke/rounds")
-expect_error "already holds a run's checkpoint" "${smoke_train[@]}" --episodes 24
+run_dir="$smoke/rounds" expect_error "already holds a run's checkpoint" train --episodes 24
 head -c 5000 "$smoke/rounds/checkpoint/policy.bpk" > "$smoke/cut.bpk"
 mv "$smoke/cut.bpk" "$smoke/rounds/checkpoint/policy.bpk"
-expect_error "checkpoint/policy.bpk" "${smoke_train[@]}" --episodes 48 --resume
+run_dir="$smoke/rounds" expect_error "checkpoint/policy.bpk" train --episodes 48 --resume
 [ "$(wc -c < "$smoke/rounds/checkpoint/policy.bpk")" -eq 5000 ] || fail "the damaged checkpoint was overwritten"
 
 step "killed training resumes to the uninterrupted run, bit for bit (scripts/kill_resume.sh)"

@@ -581,7 +581,6 @@ fn train_policy(
     let mut progress = Progress::default();
     let mut optim = Amsgrad::savn();
     let mut resumed = false;
-    let mut saved_streams = (None, None);
     if args.resume {
         match checkpoint::load(&run_dir)? {
             Some(found) => {
@@ -593,7 +592,6 @@ fn train_policy(
                     .from_bytes(&c.optimizer, &policy)
                     .map_err(|e| format!("bad optimizer state in {}: {e}", found.path.display()))?;
                 progress = c.progress;
-                saved_streams = (progress.rng_state, progress.sampler_rng_state);
                 eprintln!(
                     "resuming at update {} ({} episodes) from {}",
                     progress.updates,
@@ -617,7 +615,7 @@ fn train_policy(
     let mut sampler =
         TrainingSampler::new(train_worlds.clone(), args.seed ^ (progress.updates << 20));
     let mut rng = Rng::derived(args.seed, &[0xa2c, progress.updates]);
-    if let (Some(r), Some(s)) = saved_streams {
+    if let (Some(r), Some(s)) = (progress.rng_state, progress.sampler_rng_state) {
         rng = Rng::new(r);
         sampler.set_rng_state(s);
     }
