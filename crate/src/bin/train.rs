@@ -603,7 +603,7 @@ fn train_policy(
         }
     } else if checkpoint::exists(&run_dir) {
         return Err(format!(
-            "{} already holds a run's checkpoint: pass --resume to continue it, or choose              another --run-dir (nothing is overwritten)",
+            "{} already holds a run's checkpoint: pass --resume to continue it, or choose another --run-dir (nothing is overwritten)",
             run_dir.display()
         ));
     }
