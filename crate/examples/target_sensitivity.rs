@@ -84,6 +84,7 @@ fn main() {
     ] {
         let results = run_policy_episodes(
             &policy,
+            true,
             &mut cache,
             table,
             &worlds,

@@ -21,11 +21,7 @@ fn main() {
     let device = Device::flex();
     let ad = device.clone().autodiff();
     let words = WordVectors::builtin();
-    let config = ModelConfig {
-        kind: ModelKind::Ours,
-        feature_dim: FEATURE_DIM,
-        word_dim: words.dim(),
-    };
+    let config = ModelConfig::new(ModelKind::Ours, FEATURE_DIM, words.dim());
     let mut policy = Policy::new(config, 1, &ad);
     let mut optim = Amsgrad::savn();
     let mut rng = Rng::new(3);

@@ -655,11 +655,7 @@ mod tests {
 
     /// Ours over the encoder's features and `words`.
     fn ours_config(words: &WordVectors) -> ModelConfig {
-        ModelConfig {
-            kind: ModelKind::Ours,
-            feature_dim: FEATURE_DIM,
-            word_dim: words.dim(),
-        }
+        ModelConfig::new(ModelKind::Ours, FEATURE_DIM, words.dim())
     }
 
     fn shipped_encoder(device: &Device) -> Encoder {
@@ -818,6 +814,7 @@ mod tests {
             [(world.scene.id, world.clone())].into_iter().collect();
         let trained = run_policy_episodes(
             &policy.valid(),
+            true,
             &mut cache,
             &words,
             &map,

@@ -449,6 +449,7 @@ impl App {
                 let mut done = 0;
                 run_policy_episodes(
                     policy,
+                    true,
                     cache,
                     &self.words,
                     &worlds,

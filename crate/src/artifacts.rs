@@ -149,6 +149,11 @@ pub fn load_policy(
             manifest.word_vectors.as_deref().unwrap_or("?")
         ));
     }
+    if let Some(adaptation) = &config.adaptation {
+        adaptation
+            .validate()
+            .map_err(|e| format!("policy manifest: {e}"))?;
+    }
     manifest.check_bytes(bytes)?;
     Policy::new(config, 0, device)
         .try_load_record(record_of(bytes)?)
@@ -246,5 +251,106 @@ mod weights_index_tests {
         let kept = std::fs::read_to_string(dir.join(WEIGHTS_INDEX)).unwrap();
         assert_eq!(kept, "{\"agents\": []}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+#[cfg(test)]
+mod adaptive_manifest_tests {
+    use super::*;
+    use crate::model::{Adaptation, LearnedLoss};
+    use burn::module::Param;
+
+    const WORDS: &str = "test-words";
+
+    fn manifest_of(config: &ModelConfig, bytes: &[u8]) -> Manifest {
+        let mut m = Manifest::new(ArtifactKind::Policy, bytes, 0);
+        m.model = Some(config.clone());
+        m.word_vectors = Some(WORDS.into());
+        m
+    }
+
+    fn adaptive_config() -> ModelConfig {
+        let mut config = ModelConfig::new(ModelKind::Ours, 8, 5);
+        config.adaptation = Some(Adaptation::for_kind(ModelKind::Ours));
+        config
+    }
+
+    #[test]
+    fn an_adaptive_policy_round_trips_with_its_learned_loss() {
+        let device = Device::flex();
+        let config = adaptive_config();
+        let policy = Policy::new(config.clone(), 9, &device);
+        let phi_values = |p: &Policy| {
+            p.learned_loss
+                .as_ref()
+                .unwrap()
+                .conv1_weight
+                .val()
+                .into_data()
+                .try_to_vec::<f32>()
+                .unwrap()
+        };
+        let want = phi_values(&policy);
+        let bytes = module_bytes(policy);
+        let manifest = Manifest::from_json(&manifest_of(&config, &bytes).to_json()).unwrap();
+        assert_eq!(
+            manifest.model.as_ref().unwrap().adaptation,
+            config.adaptation
+        );
+        let loaded = load_policy(&manifest, &bytes, None, WORDS, &device).unwrap();
+        assert_eq!(phi_values(&loaded), want);
+        assert_eq!(
+            loaded.adaptation().unwrap().0,
+            Adaptation::for_kind(ModelKind::Ours)
+        );
+    }
+
+    #[test]
+    fn bad_adaptation_settings_and_learned_losses_are_refused_with_a_message() {
+        let device = Device::flex();
+        let config = adaptive_config();
+        let bytes = module_bytes(Policy::new(config.clone(), 9, &device));
+        for (field, value, says) in [
+            ("alpha", serde_json::json!(-1.0), "alpha"),
+            ("window", serde_json::json!(5), "window"),
+            ("steps", serde_json::json!(9), "steps"),
+        ] {
+            let mut json: serde_json::Value =
+                serde_json::from_str(&manifest_of(&config, &bytes).to_json()).unwrap();
+            json["model"]["adaptation"][field] = value;
+            let manifest = Manifest::from_json(&json.to_string()).unwrap();
+            let err = load_policy(&manifest, &bytes, None, WORDS, &device).unwrap_err();
+            assert!(err.contains(says), "{field}: {err}");
+        }
+        // A non-adaptive policy's bytes under an adaptive manifest: no learned loss.
+        let plain = ModelConfig::new(ModelKind::Ours, 8, 5);
+        let plain_bytes = module_bytes(Policy::new(plain, 9, &device));
+        let err = load_policy(
+            &manifest_of(&config, &plain_bytes),
+            &plain_bytes,
+            None,
+            WORDS,
+            &device,
+        )
+        .unwrap_err();
+        assert!(
+            err.contains("do not fit") && err.contains("learned_loss"),
+            "{err}"
+        );
+        // A learned loss of the wrong shape.
+        let mut wrong = Policy::new(config.clone(), 9, &device);
+        let mut phi: LearnedLoss = wrong.learned_loss.take().unwrap();
+        phi.conv1_weight = Param::from_tensor(Tensor::zeros([10, 5, 2], &device));
+        wrong.learned_loss = Some(phi);
+        let wrong_bytes = module_bytes(wrong);
+        let err = load_policy(
+            &manifest_of(&config, &wrong_bytes),
+            &wrong_bytes,
+            None,
+            WORDS,
+            &device,
+        )
+        .unwrap_err();
+        assert!(err.contains("do not fit"), "{err}");
     }
 }

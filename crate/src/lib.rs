@@ -53,6 +53,8 @@ pub(crate) mod testutil {
 }
 #[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
 pub mod a2c;
+#[cfg(feature = "learn")]
+pub mod adapt;
 #[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
 pub mod amsgrad;
 #[cfg(feature = "learn")]
@@ -63,6 +65,8 @@ pub mod checkpoint;
 pub mod encoder;
 #[cfg(feature = "learn")]
 pub mod live;
+#[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
+pub mod meta;
 #[cfg(feature = "learn")]
 pub mod model;
 pub mod observe;

@@ -4,13 +4,17 @@
 //! [`run_policy_episodes`](crate::rollout::run_policy_episodes) does, from the stream
 //! `episode_seed(seed, index)`, so a fixed episode replays the evaluator's trajectory.
 
+use crate::adapt::adapted_parameters;
 use crate::agents::{Agent, OracleAgent, RandomAgent};
 use crate::encoder::FEATURE_DIM;
 use crate::env::{Env, EnvConfig};
 use crate::episodes::Episode;
 use crate::model::{Policy, Recurrent, CELLS};
 use crate::rng::Rng;
-use crate::rollout::{sample_action, tensor3, to_vec, word_batch, FeatureCache};
+use crate::rollout::{
+    adapted_step, autodiff_of, begin_adapted_step, sample_action, take_inner_steps, tensor3,
+    to_vec, word_batch, Adapting, FeatureCache,
+};
 use crate::rules::{spl, Action, Pose};
 use crate::words::WordVectors;
 use crate::world::World;
@@ -74,6 +78,21 @@ pub struct StepView {
     pub optimal: u32,
     pub spl: f64,
     pub cap: u32,
+    /// An adaptive policy's test-time adaptation after this step (absent otherwise).
+    pub adaptation: Option<AdaptView>,
+}
+
+/// An adaptive policy's state after a step (docs/ADAPTIVE.md §5).
+#[derive(Clone, Debug, Serialize)]
+pub struct AdaptView {
+    /// An inner step followed this step (its window of 6 steps was complete).
+    pub inner_step: bool,
+    /// Inner steps taken so far (at most 4).
+    pub inner_steps: usize,
+    /// L_φ of the last inner step's window.
+    pub learned_loss: Option<f32>,
+    /// ‖θ_k − θ_0‖ over the adapted parameters.
+    pub adapted_norm: f32,
 }
 
 pub struct LiveRun {
@@ -84,6 +103,8 @@ pub struct LiveRun {
     rng: Rng,
     done: bool,
     success: bool,
+    /// An adaptive policy's adaptation of this episode.
+    adapting: Option<Adapting>,
 }
 
 impl LiveRun {
@@ -116,6 +137,7 @@ impl LiveRun {
             rng: Rng::new(seed),
             done: false,
             success: false,
+            adapting: None,
         })
     }
 
@@ -140,7 +162,7 @@ impl LiveRun {
 
     /// The episode's state before any step (or now), with no action.
     pub fn view(&self) -> StepView {
-        self.view_of(None, true, None, None)
+        self.view_of(None, true, None, None, None)
     }
 
     fn view_of(
@@ -149,6 +171,7 @@ impl LiveRun {
         action_ok: bool,
         probs: Option<Vec<f32>>,
         maps: Option<MapsView>,
+        adaptation: Option<AdaptView>,
     ) -> StepView {
         let taken = self.env.steps();
         StepView {
@@ -168,6 +191,7 @@ impl LiveRun {
                 0.0
             },
             cap: self.env.cap(),
+            adaptation,
         }
     }
 
@@ -175,7 +199,7 @@ impl LiveRun {
     /// human run needs `given`. An agent run refuses a given action, and a finished run any step.
     pub fn step(
         &mut self,
-        model: Option<(&Policy, &mut FeatureCache)>,
+        mut model: Option<(&Policy, &mut FeatureCache)>,
         words: &WordVectors,
         given: Option<Action>,
     ) -> Result<StepView, String> {
@@ -199,8 +223,10 @@ impl LiveRun {
             (Driver::Random(a), None) => (a.act(&self.world, &self.env, &obs_unused), None, None),
             (Driver::Oracle(a), None) => (a.act(&self.world, &self.env, &obs_unused), None, None),
             (Driver::Policy { recurrent, name }, None) => {
-                let (policy, cache) =
-                    model.ok_or_else(|| format!("no weights loaded for '{name}'"))?;
+                let (policy, cache) = model
+                    .as_mut()
+                    .ok_or_else(|| format!("no weights loaded for '{name}'"))?;
+                let policy: &Policy = policy;
                 let device = recurrent.h.device();
                 let state = self
                     .world
@@ -212,7 +238,21 @@ impl LiveRun {
                     &device,
                 );
                 let word = word_batch(words, &[self.episode.target], &device);
-                let out = policy.step(feats, word, recurrent, None);
+                let out = match policy.adaptation() {
+                    Some((adaptation, _)) => {
+                        let adapting = self.adapting.get_or_insert_with(Adapting::default);
+                        let taken = self.env.steps() as usize;
+                        begin_adapted_step(
+                            &mut [(&mut *adapting, taken)],
+                            &[state],
+                            recurrent,
+                            &[words.vector(self.episode.target)],
+                            adaptation,
+                        );
+                        adapted_step(policy, feats, word, recurrent, &[&*adapting], &device)
+                    }
+                    None => policy.step(feats, word, recurrent, None),
+                };
                 let probs = to_vec(softmax(out.logits, 1));
                 let a = Action::ALL[sample_action(&probs, &mut self.rng)];
                 let m = &out.maps;
@@ -237,7 +277,31 @@ impl LiveRun {
             self.done = true;
             self.success = step.info.success;
         }
-        Ok(self.view_of(Some(action), step.info.action_ok, probs, maps))
+        // An adaptive policy's inner step, when its window is complete and the episode goes on.
+        let mut adaptation = None;
+        if let (Some(adapting), Some((policy, cache))) = (self.adapting.as_mut(), model) {
+            let (setting, loss) = policy.adaptation().expect("only adaptive runs adapt");
+            let inner_step = !self.done && adapting.due(setting);
+            if inner_step {
+                let device = policy.critic.bias.val().device();
+                take_inner_steps(
+                    policy,
+                    loss,
+                    setting,
+                    &adapted_parameters(policy),
+                    cache,
+                    vec![(&self.world, &mut *adapting)],
+                    &autodiff_of(&device),
+                );
+            }
+            adaptation = Some(AdaptView {
+                inner_step,
+                inner_steps: adapting.delta.inner_steps,
+                learned_loss: adapting.last_loss,
+                adapted_norm: adapting.delta.norm(),
+            });
+        }
+        Ok(self.view_of(Some(action), step.info.action_ok, probs, maps, adaptation))
     }
 }
 
@@ -282,6 +346,7 @@ mod tests {
         // Lockstep batches of 25 (the evaluator's way), then each episode alone, live.
         let batched = run_policy_episodes(
             &policy,
+            true,
             &mut cache,
             &words,
             &worlds,
@@ -321,6 +386,89 @@ mod tests {
             steps += live.len();
         }
         assert!(steps > 100, "only {steps} steps compared");
+    }
+
+    /// An adaptive policy adapts each episode as it plays, live (batch 1) exactly as in the
+    /// batched evaluator: the same actions, an inner step after steps 6, 12, 18 and 24 of an
+    /// episode still running, and trajectories that differ from θ_0's.
+    #[test]
+    fn live_adaptive_policy_replays_the_adapting_evaluator() {
+        use crate::model::Adaptation;
+        let device = Device::flex();
+        let words = WordVectors::builtin();
+        let (em, eb) = shipped("encoder");
+        let (pm, pb) = shipped("ours");
+        // The shipped θ_0 with a fresh learned loss and a large α, so adapting shows.
+        let adaptation = Adaptation {
+            alpha: 0.5,
+            ..Adaptation::for_kind(crate::model::ModelKind::Ours)
+        };
+        let policy = load_policy(&pm, &pb, None, words.id(), &device)
+            .unwrap()
+            .with_adaptation(adaptation, 3);
+        let set = fixed_set(Split::Test).unwrap();
+        let picks: Vec<usize> = (0..set.episodes.len()).step_by(50).collect();
+        let worlds: HashMap<_, _> = picks
+            .iter()
+            .map(|&i| set.episodes[i].scene)
+            .map(|id| (id, Arc::new(World::generate(id))))
+            .collect();
+        let mut cache = FeatureCache::new(load_encoder(&em, &eb, &device).unwrap(), device.clone());
+        let episodes: Vec<Episode> = picks.iter().map(|&i| set.episodes[i].clone()).collect();
+        let run = |adapt: bool, cache: &mut FeatureCache| {
+            run_policy_episodes(
+                &policy,
+                adapt,
+                cache,
+                &words,
+                &worlds,
+                &episodes,
+                0,
+                7,
+                &device,
+                |_| {},
+            )
+        };
+        let batched = run(true, &mut cache);
+        let fixed = run(false, &mut cache);
+        let differ = batched
+            .iter()
+            .zip(&fixed)
+            .filter(|(a, b)| a.1 != b.1)
+            .count();
+        assert!(differ > 0, "adaptation changed no trajectory");
+        let mut inner_steps = 0;
+        for (k, ep) in episodes.iter().enumerate() {
+            let mut run = LiveRun::new(
+                worlds[&ep.scene].clone(),
+                ep.clone(),
+                Driver::Policy {
+                    name: "ours".into(),
+                    recurrent: Box::new(Recurrent::zeros(1, &device)),
+                },
+                episode_seed(0, k),
+            )
+            .unwrap();
+            let mut live = Vec::new();
+            while !run.done() {
+                let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();
+                live.push(v.action);
+                let a = v
+                    .adaptation
+                    .expect("an adaptive policy reports its adaptation");
+                let due = v.step.is_multiple_of(6) && v.step <= 24 && !v.done;
+                assert_eq!(a.inner_step, due, "episode {k} step {}", v.step);
+                inner_steps += a.inner_step as usize;
+                // Inner steps after steps 6, 12, … before this one (or at it, if it went on).
+                let t = v.step as usize;
+                let expected = if v.done { (t - 1) / 6 } else { t / 6 }.min(4);
+                assert_eq!(a.inner_steps, expected, "episode {k} step {t}");
+                assert_eq!(a.adapted_norm > 0.0, a.inner_steps > 0);
+            }
+            let names: Vec<&str> = batched[k].1.iter().map(|a| a.name()).collect();
+            assert_eq!(live, names, "episode {k} ({})", ep.scene);
+        }
+        assert!(inner_steps > 0, "no episode lasted 6 steps");
     }
 
     #[test]

@@ -3,12 +3,14 @@
 //! stepper behind the page's live view. Native and wasm run this same code, so they choose the
 //! same actions.
 
+use crate::adapt::{adapted_parameters, apply_inner_step, inner_gradients, EpisodeDelta, Window};
 use crate::agents::episode_seed;
 use crate::catalog::ObjectClass;
 use crate::encoder::{Encoder, FEATURE_DIM};
 use crate::episodes::Episode;
 use crate::metrics::Outcome;
-use crate::model::{Policy, Recurrent, CELLS};
+use crate::model::{Adaptation, Dropout, LearnedLoss};
+use crate::model::{Policy, Recurrent, CELLS, HIDDEN};
 use crate::observe::observation_chw;
 use crate::render::Frame;
 use crate::rng::Rng;
@@ -16,6 +18,7 @@ use crate::rules::{episode_step, step_cap, Action};
 use crate::scene::SceneId;
 use crate::words::WordVectors;
 use crate::world::{StateId, World};
+use burn::module::ParamId;
 use burn::prelude::*;
 use burn::tensor::activation::softmax;
 use burn::tensor::TensorData;
@@ -143,9 +146,14 @@ pub(crate) fn word_batch(
 /// 100/200-step caps, and in fixed chunks every step of such an episode held up a whole chunk.
 /// Rows are independent (tested in `model.rs`), so the actions do not depend on the batching.
 /// `progress(k)` is called with the number of episodes that finished at a step.
+///
+/// An adaptive policy adapts each episode as in training (docs/ADAPTIVE.md §5) unless `adapt`
+/// is false: after every 6 of an episode's steps, while it runs, one inner step on the learned
+/// loss, at most 4; each episode starts from θ_0.
 #[allow(clippy::too_many_arguments)]
 pub fn run_policy_episodes(
     policy: &Policy,
+    adapt: bool,
     cache: &mut FeatureCache,
     words: &WordVectors,
     worlds: &HashMap<SceneId, Arc<World>>,
@@ -163,7 +171,11 @@ pub fn run_policy_episodes(
         rng: Rng,
         cap: u32,
         actions: Vec<Action>,
+        adapting: Adapting,
     }
+    let adapting = policy.adaptation().filter(|_| adapt);
+    let adapted = adapting.map(|_| adapted_parameters(policy));
+    let ad = autodiff_of(device);
     let batch = batch.max(1);
     let mut results: Vec<Option<(Outcome, Vec<Action>)>> = episodes.iter().map(|_| None).collect();
     let mut running: Vec<Running> = Vec::with_capacity(batch);
@@ -182,6 +194,7 @@ pub fn run_policy_episodes(
                 rng: Rng::new(episode_seed(seed, index)),
                 cap: step_cap(e.scene.room, false),
                 actions: Vec::new(),
+                adapting: Adapting::default(),
             });
         }
         next += fresh;
@@ -197,9 +210,22 @@ pub fn run_policy_episodes(
         let reqs: Vec<(&Arc<World>, StateId)> =
             running.iter().map(|r| (&r.world, r.state)).collect();
         let feats = tensor3(cache.gather(&reqs), [b, CELLS, FEATURE_DIM], device);
+        let states_now: Vec<StateId> = running.iter().map(|r| r.state).collect();
         let targets: Vec<ObjectClass> = running.iter().map(|r| episodes[r.index].target).collect();
         let word = word_batch(words, &targets, device);
-        let out = policy.step(feats, word, &state, None);
+        let out = match adapting {
+            Some((adaptation, _)) => {
+                let mut rows: Vec<(&mut Adapting, usize)> = running
+                    .iter_mut()
+                    .map(|r| (&mut r.adapting, r.actions.len()))
+                    .collect();
+                let row_words: Vec<&[f32]> = targets.iter().map(|&t| words.vector(t)).collect();
+                begin_adapted_step(&mut rows, &states_now, &state, &row_words, adaptation);
+                let rows: Vec<&Adapting> = running.iter().map(|r| &r.adapting).collect();
+                adapted_step(policy, feats, word, &state, &rows, device)
+            }
+            None => policy.step(feats, word, &state, None),
+        };
         let probs = to_vec(softmax(out.logits, 1));
         let mut keep = Vec::with_capacity(b);
         for (row, r) in running.iter_mut().enumerate() {
@@ -234,6 +260,16 @@ pub fn run_policy_episodes(
                 None => keep.push(row),
             }
         }
+        if let (Some((adaptation, loss)), Some(adapted)) = (adapting, &adapted) {
+            // Episodes still running whose window is complete take their inner step.
+            let due: Vec<(&Arc<World>, &mut Adapting)> = running
+                .iter_mut()
+                .enumerate()
+                .filter(|(row, r)| keep.contains(row) && r.adapting.due(adaptation))
+                .map(|(_, r)| (&r.world, &mut r.adapting))
+                .collect();
+            take_inner_steps(policy, loss, adaptation, adapted, cache, due, &ad);
+        }
         let finished = b - keep.len();
         if finished > 0 {
             running.retain(|r| results[r.index].is_none());
@@ -249,4 +285,132 @@ pub fn run_policy_episodes(
         .into_iter()
         .map(|r| r.expect("every episode ran"))
         .collect()
+}
+
+/// An episode's test-time adaptation while it plays (docs/ADAPTIVE.md §5): θ_k − θ_0, and the
+/// window being played (the state it started from and the states of its steps so far).
+#[derive(Clone, Debug, Default)]
+pub struct Adapting {
+    pub delta: EpisodeDelta,
+    window: Option<(Window, Vec<StateId>)>,
+    /// L_φ of the window of the last inner step.
+    pub last_loss: Option<f32>,
+}
+
+impl Adapting {
+    /// An episode at a window boundary (`taken` steps so far, a multiple of the window) with
+    /// inner steps left opens a window.
+    fn opens(&self, taken: usize, adaptation: Adaptation) -> bool {
+        self.window.is_none()
+            && taken.is_multiple_of(adaptation.window)
+            && self.delta.inner_steps < adaptation.steps
+    }
+
+    /// The window is complete: the inner step is due if the episode goes on.
+    pub fn due(&self, adaptation: Adaptation) -> bool {
+        self.window
+            .as_ref()
+            .is_some_and(|(_, states)| states.len() == adaptation.window)
+    }
+}
+
+/// Before a step of adapting episodes (`rows`: each with its steps taken so far, in batch
+/// order; `states` their scene states; `state` the batch's recurrent state): rows at a window
+/// boundary open a window from their recurrent state (one read of the batch when any does),
+/// and every open window records this step's state.
+pub(crate) fn begin_adapted_step(
+    rows: &mut [(&mut Adapting, usize)],
+    states: &[StateId],
+    state: &Recurrent,
+    words: &[&[f32]],
+    adaptation: Adaptation,
+) {
+    if rows.iter().any(|(a, taken)| a.opens(*taken, adaptation)) {
+        let (h, c, p) = (
+            to_vec(state.h.clone()),
+            to_vec(state.c.clone()),
+            to_vec(state.prev_probs.clone()),
+        );
+        let (n, k) = (HIDDEN, Action::COUNT);
+        for (row, (a, taken)) in rows.iter_mut().enumerate() {
+            if a.opens(*taken, adaptation) {
+                let window = Window {
+                    h: h[row * n..(row + 1) * n].to_vec(),
+                    c: c[row * n..(row + 1) * n].to_vec(),
+                    prev_probs: p[row * k..(row + 1) * k].to_vec(),
+                    features: Vec::new(),
+                    word: words[row].to_vec(),
+                };
+                a.window = Some((window, Vec::with_capacity(adaptation.window)));
+            }
+        }
+    }
+    for ((a, _), &s) in rows.iter_mut().zip(states) {
+        if let Some((_, steps)) = &mut a.window {
+            steps.push(s);
+        }
+    }
+}
+
+/// One step of the batch at each row's own θ_k (θ_0 while no row has adapted).
+pub(crate) fn adapted_step(
+    policy: &Policy,
+    features: Tensor<3>,
+    words: Tensor<2>,
+    state: &Recurrent,
+    rows: &[&Adapting],
+    device: &Device,
+) -> crate::model::StepOutput {
+    if rows.iter().all(|a| a.delta.inner_steps == 0) {
+        return policy.step(features, words, state, None);
+    }
+    let deltas: Vec<&EpisodeDelta> = rows.iter().map(|a| &a.delta).collect();
+    let batch = crate::adapt::batch_deltas(&deltas, device);
+    policy.step_adapted(features, words, state, Dropout::Off, None, &batch)
+}
+
+/// The inner steps of the episodes `due` (each with its world; windows complete, episodes
+/// going on), in one replay on the autodiff device `ad`.
+pub(crate) fn take_inner_steps(
+    policy: &Policy,
+    loss: &LearnedLoss,
+    adaptation: Adaptation,
+    adapted: &HashMap<ParamId, Vec<usize>>,
+    cache: &mut FeatureCache,
+    mut due: Vec<(&Arc<World>, &mut Adapting)>,
+    ad: &Device,
+) {
+    if due.is_empty() {
+        return;
+    }
+    let windows: Vec<Window> = due
+        .iter_mut()
+        .map(|(world, a)| {
+            let (mut w, states) = a.window.take().expect("a due episode has a window");
+            let reqs: Vec<(&Arc<World>, StateId)> = states.iter().map(|&s| (*world, s)).collect();
+            let per = CELLS * FEATURE_DIM;
+            w.features = cache
+                .gather(&reqs)
+                .chunks(per)
+                .map(<[f32]>::to_vec)
+                .collect();
+            w
+        })
+        .collect();
+    let deltas: Vec<&EpisodeDelta> = due.iter().map(|(_, a)| &a.delta).collect();
+    let inner = inner_gradients(policy, loss, &windows, &deltas, Dropout::Off, None, ad);
+    let mut rows: Vec<&mut EpisodeDelta> = due.iter_mut().map(|(_, a)| &mut a.delta).collect();
+    apply_inner_step(&mut rows, &inner.grads, adapted, adaptation.alpha);
+    for ((_, a), l) in due.iter_mut().zip(inner.losses) {
+        a.last_loss = Some(l);
+    }
+}
+
+/// The autodiff device the inner steps' replays run on.
+pub(crate) fn autodiff_of(device: &Device) -> Device {
+    if device.is_autodiff() {
+        device.clone()
+    } else {
+        device.clone().autodiff()
+    }
 }

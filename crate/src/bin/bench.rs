@@ -102,11 +102,7 @@ fn learning_figures(
     let device = backend_device(backend).unwrap_or_else(|e| panic!("{e}"));
     let words = WordVectors::builtin();
     let ad = device.clone().autodiff();
-    let config = ModelConfig {
-        kind,
-        feature_dim: FEATURE_DIM,
-        word_dim: words.dim(),
-    };
+    let config = ModelConfig::new(kind, FEATURE_DIM, words.dim());
     let mut policy = Policy::new(config, 1, &ad);
     let mut optim = Amsgrad::savn();
     let mut rng = Rng::new(3);

@@ -37,6 +37,10 @@ struct Args {
     /// Episodes run in lockstep through the policy (--agent model).
     #[arg(long, default_value_t = 25)]
     batch: usize,
+    /// Evaluate an adaptive policy's θ_0 without its test-time inner steps (for comparison;
+    /// by default an adaptive policy adapts every episode as in training).
+    #[arg(long)]
+    no_adapt: bool,
     /// Split whose fixed episodes (or scenes, with --sample) are used: val or test.
     #[arg(long, default_value = "test")]
     split: String,
@@ -427,6 +431,7 @@ fn run(args: Args) -> Result<(), String> {
             worlds.iter().map(|(k, v)| (*k, v.clone())).collect();
         spatial_nav::rollout::run_policy_episodes(
             &policy,
+            !args.no_adapt,
             &mut cache,
             &words,
             &map,

@@ -12,6 +12,7 @@ use spatial_nav::a2c::{
     a2c_loss, a3c_worker, apply_update, backend_device, curriculum_max_optimal, A3cRecipe,
     A3cShared, A3cUpdate, A3cWorker, UpdateRule,
 };
+use spatial_nav::adapt::parameter_shapes;
 use spatial_nav::amsgrad::Amsgrad;
 use spatial_nav::artifacts::{
     add_to_weights_index, load_encoder, load_policy, module_bytes, write_atomic, ArtifactKind,
@@ -23,8 +24,12 @@ use spatial_nav::encoder::{
     normalise_features, supervision_loss, visibility_loss, Encoder, FEATURE_DIM,
 };
 use spatial_nav::episodes::{fixed_set, Episode, TrainingSampler};
+use spatial_nav::meta::{
+    adaptive_rollout, meta_gradients, round_gradients as meta_round_gradients, MetaSettings,
+    SecondOrder, META_EPSILON,
+};
 use spatial_nav::metrics::{roc_auc, Outcome, Report};
-use spatial_nav::model::{ModelConfig, ModelKind, Policy};
+use spatial_nav::model::{Adaptation, ModelConfig, ModelKind, Policy};
 use spatial_nav::observe::{cell_labels, observation_chw, visibility_labels, GRID_CELLS, OBS_SIZE};
 use spatial_nav::plot::learning_curve_svg;
 use spatial_nav::render::Frame;
@@ -89,6 +94,17 @@ struct Args {
     /// budget (docs/TRAINING.md, "The update rule").
     #[arg(long, default_value = "mean", value_parser = parse_update)]
     update: UpdateRule,
+    /// Train SAVN's adaptive agent (docs/ADAPTIVE.md): every episode adapts with inner SGD
+    /// steps on a learned loss, and each episode's update is its meta-gradient through them
+    /// (α 0.01 for ours and the ablations, 1e-4 for the baseline, which adaptive is SAVN).
+    /// Needs --update rounds and --workers 1; nothing is clipped, as in SAVN.
+    #[arg(long)]
+    adapt: bool,
+    /// The adaptive meta-gradient's second-order terms: exact (all of them) or
+    /// first-order-theta (first-order MAML for θ; φ keeps its terms, without which it never
+    /// learns).
+    #[arg(long, default_value = "exact", value_parser = parse_meta)]
+    meta: SecondOrder,
     /// AMSGrad learning rate [default: 5e-4 for mean, the paper's 1e-4 for rounds].
     #[arg(long, value_parser = parse_lr)]
     lr: Option<f64>,
@@ -132,6 +148,16 @@ enum Stage {
 
 fn parse_update(s: &str) -> Result<UpdateRule, String> {
     UpdateRule::parse(s)
+}
+
+fn parse_meta(s: &str) -> Result<SecondOrder, String> {
+    match s {
+        "exact" => Ok(SecondOrder::All),
+        "first-order-theta" => Ok(SecondOrder::PhiOnly),
+        _ => Err(format!(
+            "unknown meta-gradient '{s}' (expected exact or first-order-theta)"
+        )),
+    }
 }
 
 /// `--lr`, or the update rule's default: 5e-4 for the mean step (measured, docs/TRAINING.md),
@@ -260,6 +286,14 @@ fn run(args: Args) -> Result<(), String> {
     let device = backend_device(&args.backend)?;
     if args.workers == 0 || args.envs == 0 {
         return Err("--workers and --envs must be at least 1".into());
+    }
+    if args.adapt && args.update != UpdateRule::Rounds {
+        return Err(
+            "--adapt trains with the paper's rounds (one step per episode's meta-gradient): pass --update rounds".into(),
+        );
+    }
+    if args.adapt && args.workers > 1 {
+        return Err("--adapt with A3C workers is not implemented: use --workers 1".into());
     }
     if !(0.0..=1.0).contains(&args.curriculum) {
         return Err(format!(
@@ -557,6 +591,45 @@ fn validation_subset(n: usize) -> Vec<Episode> {
     set.episodes.into_iter().step_by(k).take(n).collect()
 }
 
+/// One round of adaptive training: `args.envs` episodes adapting as they play, each one's
+/// meta-gradient, and one AMSGrad step per episode in sequence (nothing clipped, as in SAVN).
+/// Returns the policy (unchanged when the loss is not finite), the round's statistics and the
+/// mean norm of the episodes' meta-gradients.
+#[allow(clippy::too_many_arguments)]
+fn adaptive_update(
+    policy: Policy,
+    optim: &mut Amsgrad,
+    cache: &mut FeatureCache,
+    sampler: &mut TrainingSampler,
+    words: &WordVectors,
+    rng: &mut Rng,
+    args: &Args,
+    ad: &Device,
+) -> (Policy, spatial_nav::a2c::UpdateStats, f32) {
+    let frozen = policy.valid();
+    let device = ad.clone().inner();
+    let (played, stats) = adaptive_rollout(&frozen, cache, sampler, words, rng, args.envs, &device);
+    if !stats.loss.is_finite() {
+        return (policy, stats, f32::NAN);
+    }
+    let alpha = frozen.config.adaptation.expect("an adaptive policy").alpha;
+    let settings = MetaSettings {
+        alpha,
+        epsilon: META_EPSILON,
+        second_order: args.meta,
+    };
+    let metas = meta_gradients(&frozen, &played, settings, ad);
+    let grads = meta_round_gradients(&metas, &parameter_shapes(&frozen));
+    let norms: Vec<f64> = grads
+        .values()
+        .map(|g| g.squared_norms())
+        .fold(vec![0.0; metas.len()], |acc, n| {
+            acc.iter().zip(n).map(|(a, b)| a + b).collect()
+        });
+    let norm = norms.iter().map(|n| n.sqrt() as f32).sum::<f32>() / norms.len().max(1) as f32;
+    (optim.step(learning_rate(args), policy, &grads), stats, norm)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn train_policy(
     args: &Args,
@@ -571,11 +644,8 @@ fn train_policy(
     let run_dir = run_dir_of(args, kind);
     std::fs::create_dir_all(&run_dir)
         .map_err(|e| format!("cannot create {}: {e}", run_dir.display()))?;
-    let config = ModelConfig {
-        kind,
-        feature_dim: FEATURE_DIM,
-        word_dim: words.dim(),
-    };
+    let mut config = ModelConfig::new(kind, FEATURE_DIM, words.dim());
+    config.adaptation = args.adapt.then(|| Adaptation::for_kind(kind));
     let ad = device.clone().autodiff();
     let mut policy = Policy::new(config.clone(), args.seed, &ad);
     let mut progress = Progress::default();
@@ -592,6 +662,18 @@ fn train_policy(
                     .from_bytes(&c.optimizer, &policy)
                     .map_err(|e| format!("bad optimizer state in {}: {e}", found.path.display()))?;
                 progress = c.progress;
+                if policy.config.adaptation.is_some() != args.adapt {
+                    return Err(format!(
+                        "{} holds a{} run: {} --adapt to resume it",
+                        found.path.display(),
+                        if args.adapt {
+                            " non-adaptive"
+                        } else {
+                            "n adaptive"
+                        },
+                        if args.adapt { "drop" } else { "pass" }
+                    ));
+                }
                 eprintln!(
                     "resuming at update {} ({} episodes) from {}",
                     progress.updates,
@@ -702,31 +784,49 @@ fn train_policy(
                     sampler.set_max_optimal(max_l);
                     let mut g = shared.lock().expect("the shared policy");
                     let policy = g.policy.take().expect("the shared policy is in place");
-                    let (loss, tape, stats) = a2c_loss(
-                        &policy,
-                        &mut cache,
-                        &mut sampler,
-                        words,
-                        &mut rng,
-                        args.envs,
-                        &ad,
-                    );
-                    if stats.loss.is_finite() {
-                        let (next, norm) = apply_update(
+                    if policy.config.adaptation.is_some() {
+                        let (next, stats, norm) = adaptive_update(
                             policy,
                             &mut g.optim,
-                            args.update,
-                            loss,
-                            tape,
-                            stats.episodes,
-                            learning_rate(args),
+                            &mut cache,
+                            &mut sampler,
+                            words,
+                            &mut rng,
+                            args,
+                            &ad,
                         );
                         g.policy = Some(next);
-                        g.episodes += stats.episodes as u64;
+                        if stats.loss.is_finite() {
+                            g.episodes += stats.episodes as u64;
+                        }
                         (stats, norm, max_l)
                     } else {
-                        g.policy = Some(policy);
-                        (stats, f32::NAN, max_l)
+                        let (loss, tape, stats) = a2c_loss(
+                            &policy,
+                            &mut cache,
+                            &mut sampler,
+                            words,
+                            &mut rng,
+                            args.envs,
+                            &ad,
+                        );
+                        if stats.loss.is_finite() {
+                            let (next, norm) = apply_update(
+                                policy,
+                                &mut g.optim,
+                                args.update,
+                                loss,
+                                tape,
+                                stats.episodes,
+                                learning_rate(args),
+                            );
+                            g.policy = Some(next);
+                            g.episodes += stats.episodes as u64;
+                            (stats, norm, max_l)
+                        } else {
+                            g.policy = Some(policy);
+                            (stats, f32::NAN, max_l)
+                        }
                     }
                 };
                 if !stats.loss.is_finite() {
@@ -797,6 +897,7 @@ fn train_policy(
                     };
                     let outcomes: Vec<Outcome> = run_policy_episodes(
                         &frozen,
+                        true,
                         &mut cache,
                         words,
                         worlds,

@@ -51,21 +51,51 @@ pub(super) fn l2_normalise<const D: usize>(x: Tensor<D>) -> Tensor<D> {
     x / norm
 }
 
+/// Where a step's dropout masks come from.
+pub enum Dropout<'a> {
+    /// No dropout (inference).
+    Off,
+    /// One stream for the whole batch, drawn in row-major order (A2C's rollouts).
+    Shared(&'a mut Rng),
+    /// One stream per batch row, so a row's masks do not depend on the batch it runs in: an
+    /// adaptive episode's window replays with the masks it was played with.
+    PerRow(&'a mut [Rng]),
+}
+
+impl<'a> Dropout<'a> {
+    pub fn from_option(rng: Option<&'a mut Rng>) -> Dropout<'a> {
+        match rng {
+            Some(r) => Dropout::Shared(r),
+            None => Dropout::Off,
+        }
+    }
+}
+
 /// Inverted dropout with a mask drawn from the portable stream (same on every backend).
-pub(super) fn dropout<const D: usize>(x: Tensor<D>, rng: Option<&mut Rng>) -> Tensor<D> {
-    let Some(rng) = rng else { return x };
+pub(super) fn dropout<const D: usize>(x: Tensor<D>, source: &mut Dropout) -> Tensor<D> {
     let shape = x.shape();
     let n = shape.num_elements();
     let keep = 1.0 / (1.0 - DROPOUT as f32);
-    let mask: Vec<f32> = (0..n)
-        .map(|_| {
+    let draw = |rng: &mut Rng, k: usize, mask: &mut Vec<f32>| {
+        mask.extend((0..k).map(|_| {
             if rng.unit_f32() < DROPOUT as f32 {
                 0.0
             } else {
                 keep
             }
-        })
-        .collect();
+        }))
+    };
+    let mut mask: Vec<f32> = Vec::with_capacity(n);
+    match source {
+        Dropout::Off => return x,
+        Dropout::Shared(rng) => draw(rng, n, &mut mask),
+        Dropout::PerRow(rngs) => {
+            let per_row = n / rngs.len();
+            for rng in rngs.iter_mut() {
+                draw(rng, per_row, &mut mask);
+            }
+        }
+    }
     let device = x.device();
     x * Tensor::<D>::from_data(TensorData::new(mask, shape), &device)
 }

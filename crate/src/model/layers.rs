@@ -1,9 +1,9 @@
 //! The policies' building blocks: the linear map with SAVN's initialisations and the LSTM cell
 //! (the recurrent core, SPEC §4).
 
+use super::LinearPath;
 use super::HIDDEN;
 use crate::rng::Rng;
-use crate::tape::InputTape;
 use burn::module::Param;
 use burn::prelude::*;
 use burn::tensor::activation::sigmoid;
@@ -67,16 +67,14 @@ impl Dense {
         burn::tensor::module::linear(x, self.weight.val(), Some(self.bias.val()))
     }
 
-    /// [`Dense::forward`], through the tape when there is one.
-    pub fn forward_taped<const D: usize>(
-        &self,
-        x: Tensor<D>,
-        tape: &mut Option<&mut InputTape>,
-    ) -> Tensor<D> {
-        match tape {
-            Some(t) => t.linear(&self.weight, &self.bias, x),
-            None => self.forward(x),
-        }
+    /// [`Dense::forward`], through the tape when there is one, with the row's adapted
+    /// parameters when there are any.
+    pub fn forward_taped<const D: usize>(&self, x: Tensor<D>, path: &mut LinearPath) -> Tensor<D> {
+        let y = match path.tape.as_deref_mut() {
+            Some(t) => t.linear(&self.weight, &self.bias, x.clone()),
+            None => self.forward(x.clone()),
+        };
+        path.adapted(y, &self.weight, Some(&self.bias), x)
     }
 }
 
@@ -115,22 +113,25 @@ impl LstmCell {
     }
 
     /// One step: (h, c) from input `x` [B, d_in] and the previous (h, c) [B, 512].
-    /// With a tape, the weights' gradients are left to the tape ([`InputTape`]).
+    /// With a tape, the weights' gradients are left to the tape ([`InputTape`](crate::tape::InputTape));
+    /// with adapted parameters, each row adds its own x·ΔW_ih + h·ΔW_hh + Δb.
     pub fn forward(
         &self,
         x: Tensor<2>,
         h: Tensor<2>,
         c: Tensor<2>,
-        tape: Option<&mut InputTape>,
+        path: &mut LinearPath,
     ) -> (Tensor<2>, Tensor<2>) {
-        let gates = match tape {
+        let gates = match path.tape.as_deref_mut() {
             None => {
-                x.matmul(self.w_ih.val())
-                    + h.matmul(self.w_hh.val())
+                x.clone().matmul(self.w_ih.val())
+                    + h.clone().matmul(self.w_hh.val())
                     + self.bias.val().unsqueeze_dim(0)
             }
-            Some(tape) => tape.lstm_gates(&self.w_ih, &self.w_hh, &self.bias, x, h),
+            Some(tape) => tape.lstm_gates(&self.w_ih, &self.w_hh, &self.bias, x.clone(), h.clone()),
         };
+        let gates = path.adapted(gates, &self.w_ih, Some(&self.bias), x);
+        let gates = path.adapted(gates, &self.w_hh, None, h);
         let mut parts = gates.chunk(4, 1).into_iter();
         let (i, f, g, o) = (
             parts.next().unwrap(),

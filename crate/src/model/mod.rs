@@ -12,9 +12,16 @@ use burn::tensor::TensorData;
 use serde::{Deserialize, Serialize};
 
 mod attention;
+mod deltas;
 mod layers;
+mod learned_loss;
 pub use attention::*;
+pub use deltas::{BatchDeltas, LinearPath, RowDelta};
 pub use layers::{Dense, LstmCell};
+pub use learned_loss::{
+    learned_interaction_loss, learned_loss_directional, learned_loss_with_slopes, LeakySlopes,
+    LearnedLoss, WINDOW,
+};
 
 /// Cells of the 7×7 grid.
 pub const CELLS: usize = 49;
@@ -116,6 +123,76 @@ pub struct ModelConfig {
     pub feature_dim: usize,
     /// Word-vector width (d_g).
     pub word_dim: usize,
+    /// SAVN's adaptation (the inner steps on the learned loss); `None` for a non-adaptive
+    /// policy (and in every manifest written before adaptation existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptation: Option<Adaptation>,
+}
+
+impl ModelConfig {
+    /// A non-adaptive policy's sizes.
+    pub fn new(kind: ModelKind, feature_dim: usize, word_dim: usize) -> ModelConfig {
+        ModelConfig {
+            kind,
+            feature_dim,
+            word_dim,
+            adaptation: None,
+        }
+    }
+}
+
+/// SAVN's adaptation (docs/ADAPTIVE.md §2): after every `window` steps of an episode that is
+/// still running, one plain SGD step θ ← θ − α·∇_θ L_φ on the window just played, at most
+/// `steps` times per episode; in training and at test time alike.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Adaptation {
+    pub window: usize,
+    pub steps: usize,
+    pub alpha: f32,
+}
+
+impl Adaptation {
+    /// SAVN's gradient_limit: at most 4 inner steps per episode.
+    pub const MAX_STEPS: usize = 4;
+
+    /// The paper's setting for a model: α 0.01 (the paper's code) for ours and its
+    /// ablations, 1e-4 for the baseline, which with adaptation is SAVN.
+    pub fn for_kind(kind: ModelKind) -> Adaptation {
+        Adaptation {
+            window: WINDOW,
+            steps: Adaptation::MAX_STEPS,
+            alpha: if kind == ModelKind::Baseline {
+                1e-4
+            } else {
+                0.01
+            },
+        }
+    }
+
+    /// Refuses a setting the learned loss cannot run: its conv takes exactly 6 steps as
+    /// channels; 1–4 inner steps; a finite α in (0, 1].
+    pub fn validate(&self) -> Result<(), String> {
+        if self.window != WINDOW {
+            return Err(format!(
+                "adaptation window {} is not supported: the learned loss reads windows of {WINDOW} steps",
+                self.window
+            ));
+        }
+        if !(1..=Adaptation::MAX_STEPS).contains(&self.steps) {
+            return Err(format!(
+                "adaptation steps {} is out of range (1 to {})",
+                self.steps,
+                Adaptation::MAX_STEPS
+            ));
+        }
+        if !(self.alpha.is_finite() && self.alpha > 0.0 && self.alpha <= 1.0) {
+            return Err(format!(
+                "adaptation alpha {} is out of range (a number in (0, 1])",
+                self.alpha
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// A policy: one of the embeddings, the LSTM, actor and critic.
@@ -127,6 +204,9 @@ pub struct Policy {
     pub lstm: LstmCell,
     pub actor: Dense,
     pub critic: Dense,
+    /// φ, SAVN's learned interaction loss, in an adaptive policy (last, so a non-adaptive
+    /// policy's parameters keep their ids).
+    pub learned_loss: Option<LearnedLoss>,
     #[module(skip)]
     pub config: ModelConfig,
 }
@@ -236,6 +316,10 @@ impl Policy {
         let lstm = LstmCell::new(&mut rng, config.kind.lstm_input(), device);
         let actor = Dense::normalised_columns(&mut rng, HIDDEN, Action::COUNT, 0.01, device);
         let critic = Dense::normalised_columns(&mut rng, HIDDEN, 1, 1.0, device);
+        let learned_loss = config
+            .adaptation
+            .is_some()
+            .then(|| LearnedLoss::new(&mut rng, device));
         Policy {
             attention,
             baseline,
@@ -243,6 +327,7 @@ impl Policy {
             lstm,
             actor,
             critic,
+            learned_loss,
             config,
         }
         .with_numbered_ids()
@@ -261,6 +346,21 @@ impl Policy {
             }
         }
         self.map(&mut Numbered(0))
+    }
+
+    /// This policy made adaptive: `adaptation` and a freshly initialised learned loss φ
+    /// (deterministic from `seed`), e.g. to meta-train from a non-adaptive policy's θ.
+    pub fn with_adaptation(mut self, adaptation: Adaptation, seed: u64) -> Policy {
+        let device = self.critic.bias.val().device();
+        let mut rng = Rng::derived(seed, &[0x4c70]);
+        self.learned_loss = Some(LearnedLoss::new(&mut rng, &device));
+        self.config.adaptation = Some(adaptation);
+        self.with_numbered_ids()
+    }
+
+    /// The adaptation and the learned loss of an adaptive policy; `None` for a non-adaptive one.
+    pub fn adaptation(&self) -> Option<(Adaptation, &LearnedLoss)> {
+        Some((self.config.adaptation?, self.learned_loss.as_ref()?))
     }
 
     /// One recurrent step. `features` [B, 49, d_v] (row-major cells), `words` [B, d_g].
@@ -282,15 +382,51 @@ impl Policy {
         features: Tensor<3>,
         words: Tensor<2>,
         state: &Recurrent,
-        mut dropout_rng: Option<&mut Rng>,
+        dropout_rng: Option<&mut Rng>,
         tape: Option<&mut InputTape>,
     ) -> StepOutput {
-        let mut tape = tape;
+        let path = LinearPath { tape, deltas: None };
+        self.step_through(
+            features,
+            words,
+            state,
+            Dropout::from_option(dropout_rng),
+            path,
+        )
+    }
+
+    /// One step with each batch row's own adapted parameters θ_0 + Δ ([`BatchDeltas`]),
+    /// through the tape when there is one.
+    pub fn step_adapted(
+        &self,
+        features: Tensor<3>,
+        words: Tensor<2>,
+        state: &Recurrent,
+        dropout: Dropout,
+        tape: Option<&mut InputTape>,
+        deltas: &BatchDeltas,
+    ) -> StepOutput {
+        let path = LinearPath {
+            tape,
+            deltas: Some(deltas),
+        };
+        self.step_through(features, words, state, dropout, path)
+    }
+
+    fn step_through(
+        &self,
+        features: Tensor<3>,
+        words: Tensor<2>,
+        state: &Recurrent,
+        mut dropout_rng: Dropout,
+        path: LinearPath,
+    ) -> StepOutput {
+        let mut tape = path;
         let [b, _, _] = features.dims();
         let device = features.device();
         let (x, maps) = if let Some(att) = &self.attention {
             let s = att.w_v.forward_taped(features, &mut tape);
-            let s_hat = dropout(l2_normalise(s.clone()), dropout_rng.as_deref_mut());
+            let s_hat = dropout(l2_normalise(s.clone()), &mut dropout_rng);
             let mut potential = |w: &Option<Dense>, q: Tensor<2>| {
                 w.as_ref().map(|w| {
                     cosine_potential(s_hat.clone(), l2_normalise(w.forward_taped(q, &mut tape)))
@@ -335,7 +471,7 @@ impl Policy {
         } else if let Some(base) = &self.baseline {
             let v = dropout(
                 relu(base.conv1.forward_taped(features, &mut tape)),
-                dropout_rng.as_deref_mut(),
+                &mut dropout_rng,
             );
             let w = relu(base.word.forward_taped(words, &mut tape))
                 .unsqueeze_dim::<3>(1)
@@ -349,7 +485,7 @@ impl Policy {
             let joint = Tensor::cat(vec![v, w, a], 2);
             let x = dropout(
                 relu(base.conv2.forward_taped(joint, &mut tape)),
-                dropout_rng.as_deref_mut(),
+                &mut dropout_rng,
             )
             .reshape([b, CELLS * 64]);
             let uniform = Tensor::ones([b, CELLS], &device) / CELLS as f32;
@@ -369,7 +505,7 @@ impl Policy {
         };
         let (h, c) = self
             .lstm
-            .forward(x, state.h.clone(), state.c.clone(), tape.as_deref_mut());
+            .forward(x, state.h.clone(), state.c.clone(), &mut tape);
         let logits = self.actor.forward_taped(h.clone(), &mut tape);
         let value = self.critic.forward_taped(h.clone(), &mut tape);
         let probs = softmax(logits.clone(), 1);
@@ -394,11 +530,14 @@ impl Policy {
         features: Tensor<3>,
         words: Tensor<2>,
         state: &Recurrent,
-        dropout_rng: Option<&mut Rng>,
-        tape: &mut Option<&mut InputTape>,
+        mut dropout_rng: Dropout,
+        tape: &mut LinearPath,
     ) -> (Tensor<2>, AttentionMaps) {
         let [b, n, _] = features.dims();
-        let s = dropout(relu(mha.w_v.forward_taped(features, tape)), dropout_rng);
+        let s = dropout(
+            relu(mha.w_v.forward_taped(features, tape)),
+            &mut dropout_rng,
+        );
         let queries = Tensor::cat(
             vec![
                 mha.w_g.forward_taped(words, tape).unsqueeze_dim::<3>(1),
@@ -481,15 +620,7 @@ mod tests {
     }
 
     fn policy(kind: ModelKind, device: &Device) -> Policy {
-        Policy::new(
-            ModelConfig {
-                kind,
-                feature_dim: DV,
-                word_dim: DW,
-            },
-            3,
-            device,
-        )
+        Policy::new(ModelConfig::new(kind, DV, DW), 3, device)
     }
 
     /// A state after one step, so h and u_a are not zero.
