@@ -131,6 +131,20 @@ if grep -q stale "$smoke/run/log.jsonl"; then fail "a stale log line survived th
 run_dir="$smoke/rounds" train --episodes 24 --update rounds
 run_dir="$smoke/rounds" train --episodes 36 --update rounds --resume
 [ "$(wc -l < "$smoke/rounds/log.jsonl")" -eq 3 ] || fail "the rounds smoke log is not 3 lines"
+# The adaptive agent (--adapt): episodes adapt as they play, each round steps on their
+# meta-gradients, and the run resumes; eval adapts it by default and evaluates θ_0 with --no-adapt.
+mkdir -p "$smoke/adaptive-weights"
+cp web/weights/encoder.json web/weights/encoder.bpk "$smoke/adaptive-weights/"
+adaptive() { cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2 \
+  --val-episodes 8 --out "$smoke/adaptive-weights" --run-dir "$smoke/adaptive" --update rounds --adapt "$@"; }
+adaptive --episodes 24
+adaptive --episodes 36 --resume
+[ "$(wc -l < "$smoke/adaptive/log.jsonl")" -eq 3 ] || fail "the adaptive smoke log is not 3 lines"
+grep -q '"alpha": 0.01' "$smoke/adaptive-weights/ours.json" || fail "the adaptive export's manifest records no adaptation"
+for flag in "" --no-adapt; do
+  cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/adaptive-weights/ours.json" --sample 8 \
+    ${flag:+"$flag"} >/dev/null || fail "eval of the adaptive smoke weights failed (${flag:-adapting})"
+done
 # A3C: two asynchronous workers of 2 episodes each; 24 episodes are 12 updates, validated every
 # 2 x 2 x 2 = 8 episodes.
 mkdir -p "$smoke/a3c-weights"
@@ -172,9 +186,13 @@ expect_error "the learning rate must be in (0, 1)" cargo run --release --quiet -
 expect_error "unknown model 'nope'" cargo run --release --quiet --bin train -- --model nope
 expect_error "possible values: all, encoder, policy" cargo run --release --quiet --bin train -- --stage sometimes
 expect_error "possible values: flex, ndarray" cargo run --release --quiet --bin train -- --backend gpu
+expect_error "pass --update rounds" cargo run --release --quiet --bin train -- --adapt
+expect_error "unknown meta-gradient 'second'" cargo run --release --quiet --bin train -- --meta second
 # A run folder that holds a checkpoint is not restarted over it, and a damaged checkpoint is
 # refused by name, not overwritten.
 run_dir="$smoke/rounds" expect_error "already holds a run's checkpoint" train --episodes 24
+# An adaptive run resumes only as one.
+run_dir="$smoke/adaptive" expect_error "pass --adapt to resume it" train --episodes 48 --resume
 head -c 5000 "$smoke/rounds/checkpoint/policy.bpk" > "$smoke/cut.bpk"
 mv "$smoke/cut.bpk" "$smoke/rounds/checkpoint/policy.bpk"
 run_dir="$smoke/rounds" expect_error "checkpoint/policy.bpk" train --episodes 48 --resume

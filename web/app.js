@@ -320,6 +320,11 @@ function drawPanel(p) {
   const seen = v.target_visible ? ' · target visible' : '';
   let out = `${steps}${seen}`;
   if (v.action) out += ` · last action ${v.action}${v.action_ok ? '' : ' (blocked)'}`;
+  if (v.adaptation) {
+    const a = v.adaptation;
+    const loss = a.learned_loss == null ? '' : ` · L_φ ${a.learned_loss.toFixed(3)}`;
+    out += `<br>adapting: ${a.inner_steps} inner step${a.inner_steps === 1 ? '' : 's'}${loss} · ‖θ_k − θ_0‖ ${a.adapted_norm.toExponential(2)}`;
+  }
   if (v.done) {
     out += `<br><span class="${v.success ? 'ok' : 'fail'}">${v.success ? 'Success' : 'Failure'}</span> · P = ${v.step} · L = ${v.L} · SPL = ${(100 * v.spl).toFixed(1)}%`;
   }
@@ -354,7 +359,8 @@ function drawBeta(p) {
   const ctx = p.beta.getContext('2d');
   const { width: w, height: h } = p.beta;
   ctx.clearRect(0, 0, w, h);
-  const rows = p.views.filter((v) => v.maps && v.maps.beta.some((b) => b !== 0)).map((v) => {
+  const shown = p.views.filter((v) => v.maps && v.maps.beta.some((b) => b !== 0));
+  const rows = shown.map((v) => {
     const a = v.maps.beta.map(Math.abs);
     const s = a.reduce((x, y) => x + y, 0) || 1;
     return a.map((x) => x / s);
@@ -381,6 +387,21 @@ function drawBeta(p) {
     ctx.fillStyle = BETA_COLOURS[k];
     ctx.fillText(BETA_NAMES[k], 30 + k * 82, h - 6);
   }
+  // An adaptive agent's inner steps (after steps 6, 12, 18, 24): dashed, labelled θ1…θ4.
+  ctx.save();
+  ctx.setLineDash([3, 3]);
+  ctx.strokeStyle = '#5b6270';
+  ctx.fillStyle = '#5b6270';
+  ctx.lineWidth = 1;
+  shown.forEach((v, i) => {
+    if (!v.adaptation?.inner_step) return;
+    ctx.beginPath();
+    ctx.moveTo(x(i) + 0.5, 5);
+    ctx.lineTo(x(i) + 0.5, h - 20);
+    ctx.stroke();
+    ctx.fillText(`θ${v.adaptation.inner_steps}`, Math.min(x(i) + 3, w - 16), 14);
+  });
+  ctx.restore();
 }
 
 function drawMap() {

@@ -548,6 +548,7 @@ pub fn adaptive_rollout(
     let mut recurrent = Recurrent::zeros(n_envs, device);
     let mut capped: Option<(Vec<usize>, Recurrent)> = None;
     let per = CELLS * FEATURE_DIM;
+    let mut batch: Option<crate::model::BatchDeltas> = None;
     for t in 0..cap {
         if live.is_empty() {
             break;
@@ -598,8 +599,11 @@ pub fn adaptive_rollout(
         let targets: Vec<ObjectClass> = live.iter().map(|&e| tasks[e].1.target).collect();
         let word = word_batch(words, &targets, device);
         let feats = tensor3(feats, [b, CELLS, FEATURE_DIM], device);
-        let rows: Vec<&EpisodeDelta> = live.iter().map(|&e| &deltas[e]).collect();
-        let batch = batch_deltas(&rows, device);
+        // The rows' Δ in batch form, rebuilt after inner steps (finished rows are selected out).
+        let rows_delta = batch.get_or_insert_with(|| {
+            let rows: Vec<&EpisodeDelta> = live.iter().map(|&e| &deltas[e]).collect();
+            batch_deltas(&rows, device)
+        });
         let mut streams: Vec<Rng> = live.iter().map(|&e| dropout[e].clone()).collect();
         let out = policy.step_adapted(
             feats,
@@ -607,7 +611,7 @@ pub fn adaptive_rollout(
             &recurrent,
             Dropout::PerRow(&mut streams),
             None,
-            &batch,
+            rows_delta,
         );
         for (&e, s) in live.iter().zip(streams) {
             dropout[e] = s;
@@ -646,6 +650,7 @@ pub fn adaptive_rollout(
         let next = if continuing.len() == b {
             out.state
         } else {
+            batch = batch.take().map(|d| d.rows(&continuing, device));
             out.state.rows(&continuing)
         };
         let next_live: Vec<usize> = continuing.iter().map(|&row| live[row]).collect();
@@ -688,6 +693,7 @@ pub fn adaptive_rollout(
                 None,
                 &ad,
             );
+            batch = None;
             for (j, &e) in due.iter().enumerate() {
                 deltas[e].add_gradient(&inner.grads, j, -adaptation.alpha, &adapted);
                 deltas[e].inner_steps += 1;

@@ -182,8 +182,26 @@ pub fn run_policy_episodes(
     // The recurrent state of `running`'s rows (None when the batch is empty).
     let mut recurrent: Option<Recurrent> = None;
     let mut next = 0;
+    // Adapting, episodes join only at the batch's window boundaries (or when it is empty), so
+    // that every episode's windows end at the same steps and their inner steps share one
+    // replay; the rows' Δ in batch form is rebuilt only when an inner step or a join changes
+    // it (rows that finish are selected out).
+    let mut phase = 0usize;
+    let mut batch_deltas: Option<crate::model::BatchDeltas> = None;
     loop {
-        let fresh = (batch - running.len()).min(episodes.len() - next);
+        if running.is_empty() {
+            phase = 0;
+        }
+        let joins = adapting.is_none_or(|(a, _)| phase.is_multiple_of(a.window));
+        let fresh = if joins {
+            (batch - running.len()).min(episodes.len() - next)
+        } else {
+            0
+        };
+        if fresh > 0 {
+            batch_deltas = None;
+        }
+        phase += 1;
         for (index, e) in episodes.iter().enumerate().skip(next).take(fresh) {
             let world = worlds[&e.scene].clone();
             let state = world.state(e.start).expect("start is a state");
@@ -221,8 +239,16 @@ pub fn run_policy_episodes(
                     .collect();
                 let row_words: Vec<&[f32]> = targets.iter().map(|&t| words.vector(t)).collect();
                 begin_adapted_step(&mut rows, &states_now, &state, &row_words, adaptation);
-                let rows: Vec<&Adapting> = running.iter().map(|r| &r.adapting).collect();
-                adapted_step(policy, feats, word, &state, &rows, device)
+                if running.iter().all(|r| r.adapting.delta.inner_steps == 0) {
+                    policy.step(feats, word, &state, None)
+                } else {
+                    let deltas = batch_deltas.get_or_insert_with(|| {
+                        let rows: Vec<&EpisodeDelta> =
+                            running.iter().map(|r| &r.adapting.delta).collect();
+                        crate::adapt::batch_deltas(&rows, device)
+                    });
+                    policy.step_adapted(feats, word, &state, Dropout::Off, None, deltas)
+                }
             }
             None => policy.step(feats, word, &state, None),
         };
@@ -268,12 +294,18 @@ pub fn run_policy_episodes(
                 .filter(|(row, r)| keep.contains(row) && r.adapting.due(adaptation))
                 .map(|(_, r)| (&r.world, &mut r.adapting))
                 .collect();
+            if !due.is_empty() {
+                batch_deltas = None;
+            }
             take_inner_steps(policy, loss, adaptation, adapted, cache, due, &ad);
         }
         let finished = b - keep.len();
         if finished > 0 {
             running.retain(|r| results[r.index].is_none());
             progress(finished);
+        }
+        if keep.len() < b {
+            batch_deltas = batch_deltas.map(|d| d.rows(&keep, device));
         }
         recurrent = match keep.len() {
             0 => None,

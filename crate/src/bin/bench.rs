@@ -4,6 +4,7 @@ use burn::prelude::*;
 use burn::tensor::TensorData;
 use clap::Parser;
 use spatial_nav::a2c::{a2c_loss, apply_update, backend_device, synthetic_loss, UpdateRule};
+use spatial_nav::adapt::parameter_shapes;
 use spatial_nav::agents::OracleAgent;
 use spatial_nav::amsgrad::Amsgrad;
 use spatial_nav::checksum::{checksum_poses, checksum_worlds, render_checksum};
@@ -11,6 +12,10 @@ use spatial_nav::encoder::{Encoder, FEATURE_DIM};
 use spatial_nav::env::{Env, EnvConfig};
 use spatial_nav::episodes::fixed_set;
 use spatial_nav::episodes::TrainingSampler;
+use spatial_nav::meta::{
+    adaptive_rollout, meta_gradients, round_gradients as meta_round_gradients, MetaSettings,
+    SecondOrder, META_EPSILON,
+};
 use spatial_nav::model::{ModelConfig, ModelKind, Policy, Recurrent};
 use spatial_nav::observe::observation_chw;
 use spatial_nav::render::{render, Channels, Frame};
@@ -153,6 +158,91 @@ fn learning_figures(
         }
         train_steps_per_s.push(steps as f64 / t.elapsed().as_secs_f64());
     }
+    // The same end to end for the adaptive agent (docs/ADAPTIVE.md): episodes adapting as they
+    // play, each one's meta-gradient through its inner steps, 12 steps per round; the same
+    // stream of episodes as the rounds above, 2 rounds of warm-up, 8 timed.
+    let adaptive_steps_per_s = {
+        let adaptation = spatial_nav::model::Adaptation::for_kind(kind);
+        let mut p = policy.clone().with_adaptation(adaptation, 1);
+        let mut sampler = TrainingSampler::new(train_worlds.clone(), 5);
+        let mut cache = FeatureCache::new(fresh_encoder.clone(), device.clone());
+        let mut rng = Rng::new(4);
+        let mut optim = Amsgrad::savn();
+        let settings = MetaSettings {
+            alpha: adaptation.alpha,
+            epsilon: META_EPSILON,
+            second_order: SecondOrder::All,
+        };
+        let mut round = |p: Policy, cache: &mut FeatureCache| {
+            let frozen = p.valid();
+            let (played, stats) =
+                adaptive_rollout(&frozen, cache, &mut sampler, &words, &mut rng, 12, &device);
+            let metas = meta_gradients(&frozen, &played, settings, &ad);
+            let grads = meta_round_gradients(&metas, &parameter_shapes(&frozen));
+            (optim.step(1e-4, p, &grads), stats.steps)
+        };
+        for _ in 0..2 {
+            p = round(p, &mut cache).0;
+        }
+        let t = Instant::now();
+        let mut steps = 0;
+        for _ in 0..8 {
+            let (next, n) = round(p, &mut cache);
+            p = next;
+            steps += n;
+        }
+        steps as f64 / t.elapsed().as_secs_f64()
+    };
+    // Evaluation with and without test-time adaptation: the shipped encoder and ours (θ_0)
+    // with a fresh learned loss at ours' α, on the first 100 test episodes in batches of 25,
+    // features cached beforehand.
+    let eval_ms = {
+        use spatial_nav::artifacts::{load_encoder, load_policy, Manifest};
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
+        let read = |name: &str| {
+            let m = Manifest::from_json(
+                &std::fs::read_to_string(dir.join(format!("{name}.json")))
+                    .unwrap_or_else(|e| panic!("{name}.json: {e}")),
+            )
+            .unwrap_or_else(|e| panic!("{e}"));
+            let b = std::fs::read(dir.join(format!("{name}.bpk")))
+                .unwrap_or_else(|e| panic!("{name}.bpk: {e}"));
+            (m, b)
+        };
+        let (em, eb) = read("encoder");
+        let (pm, pb) = read("ours");
+        let adaptive = load_policy(&pm, &pb, None, words.id(), &device)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .with_adaptation(spatial_nav::model::Adaptation::for_kind(ModelKind::Ours), 1);
+        let set = fixed_set(Split::Test).unwrap_or_else(|e| panic!("{e}"));
+        let episodes: Vec<_> = set.episodes.iter().take(100).cloned().collect();
+        let worlds: std::collections::HashMap<SceneId, Arc<World>> = episodes
+            .iter()
+            .map(|e| (e.scene, Arc::new(World::generate(e.scene))))
+            .collect();
+        let mut cache = FeatureCache::new(
+            load_encoder(&em, &eb, &device).unwrap_or_else(|e| panic!("{e}")),
+            device.clone(),
+        );
+        let run = |adapt: bool, cache: &mut FeatureCache| {
+            let t = Instant::now();
+            spatial_nav::rollout::run_policy_episodes(
+                &adaptive,
+                adapt,
+                cache,
+                &words,
+                &worlds,
+                &episodes,
+                0,
+                25,
+                &device,
+                |_| {},
+            );
+            t.elapsed().as_secs_f64() * 1000.0 / episodes.len() as f64
+        };
+        run(true, &mut cache);
+        [run(false, &mut cache), run(true, &mut cache)]
+    };
     // The same end to end with A3C: 2 asynchronous workers of 6 episodes each (one per core).
     let a3c_steps_per_s = {
         use spatial_nav::a2c::{a3c_worker, A3cRecipe, A3cShared, A3cWorker};
@@ -256,6 +346,9 @@ fn learning_figures(
         (p("train_env_steps_per_s"), train_steps_per_s[0]),
         (p("train_env_steps_per_s_rounds"), train_steps_per_s[1]),
         (p("train_env_steps_per_s_a3c_2x6"), a3c_steps_per_s),
+        (p("adaptive_train_env_steps_per_s"), adaptive_steps_per_s),
+        (p("eval_ms_per_episode"), eval_ms[0]),
+        (p("adaptive_eval_ms_per_episode"), eval_ms[1]),
         (p("policy_step_ms"), median(times)),
     ];
     for (m, ms) in lstm_products {

@@ -32,6 +32,30 @@ pub struct BatchDeltas {
 }
 
 impl BatchDeltas {
+    /// The deltas of the batch rows `rows` (in that order), e.g. the episodes still running.
+    pub fn rows(self, rows: &[usize], device: &Device) -> BatchDeltas {
+        let idx = Tensor::<1, Int>::from_data(
+            burn::tensor::TensorData::new(rows.iter().map(|&r| r as i64).collect(), [rows.len()]),
+            device,
+        );
+        let by_param = self
+            .by_param
+            .into_iter()
+            .map(|(id, d)| {
+                let d = match d {
+                    RowDelta::Dense(w) => RowDelta::Dense(w.select(0, idx.clone())),
+                    RowDelta::LowRank { u, v } => RowDelta::LowRank {
+                        u: u.select(0, idx.clone()),
+                        v: v.select(0, idx.clone()),
+                    },
+                    RowDelta::Bias(b) => RowDelta::Bias(b.select(0, idx.clone())),
+                };
+                (id, d)
+            })
+            .collect();
+        BatchDeltas { by_param }
+    }
+
     /// What x·Δ_W + Δ_b adds to the output of the linear map (`weight`, `bias`) for `x`
     /// [B, ..., d_in]; `None` when neither is adapted.
     pub fn linear<const D: usize>(
