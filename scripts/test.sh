@@ -136,7 +136,7 @@ run_dir="$smoke/rounds" train --episodes 36 --update rounds --resume
 mkdir -p "$smoke/adaptive-weights"
 cp web/weights/encoder.json web/weights/encoder.bpk "$smoke/adaptive-weights/"
 adaptive() { cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2 \
-  --val-episodes 8 --out "$smoke/adaptive-weights" --run-dir "$smoke/adaptive" --update rounds --adapt "$@"; }
+  --val-episodes 8 --out "$smoke/adaptive-weights" --run-dir "${run_dir:-$smoke/adaptive}" --update rounds --adapt "$@"; }
 adaptive --episodes 24
 adaptive --episodes 36 --resume
 [ "$(wc -l < "$smoke/adaptive/log.jsonl")" -eq 3 ] || fail "the adaptive smoke log is not 3 lines"
@@ -193,6 +193,9 @@ expect_error "unknown meta-gradient 'second'" cargo run --release --quiet --bin 
 run_dir="$smoke/rounds" expect_error "already holds a run's checkpoint" train --episodes 24
 # An adaptive run resumes only as one.
 run_dir="$smoke/adaptive" expect_error "pass --adapt to resume it" train --episodes 48 --resume
+# Adaptive A3C: two asynchronous workers of 2 adapting episodes each.
+run_dir="$smoke/adaptive-a3c" adaptive --episodes 8 --workers 2 --envs 2
+[ "$(wc -l < "$smoke/adaptive-a3c/log.jsonl")" -eq 4 ] || fail "the adaptive A3C smoke log is not 4 lines"
 head -c 5000 "$smoke/rounds/checkpoint/policy.bpk" > "$smoke/cut.bpk"
 mv "$smoke/cut.bpk" "$smoke/rounds/checkpoint/policy.bpk"
 run_dir="$smoke/rounds" expect_error "checkpoint/policy.bpk" train --episodes 48 --resume

@@ -420,6 +420,8 @@ pub struct A3cRecipe {
     pub rule: UpdateRule,
     pub lr: f64,
     pub curriculum_until: u64,
+    /// An adaptive policy's meta-gradient terms (unused for a non-adaptive one).
+    pub meta: crate::meta::SecondOrder,
 }
 
 /// What one A3C worker needs of its own.
@@ -458,19 +460,36 @@ pub fn a3c_worker(
             )
         };
         me.sampler.set_max_optimal(max_optimal);
-        let (loss, tape, stats) = a2c_loss(
-            &local,
-            &mut me.cache,
-            &mut me.sampler,
-            words,
-            &mut me.rng,
-            me.envs,
-            device,
-        );
-        let mut grad_norm = f32::NAN;
-        if stats.loss.is_finite() {
-            let (grads, norm) = round_gradients(recipe.rule, loss, tape, stats.episodes);
-            grad_norm = norm;
+        // An adaptive policy's workers step on their episodes' meta-gradients (SAVN's runner).
+        let (grads, stats, grad_norm) = if local.config.adaptation.is_some() {
+            crate::meta::adaptive_round(
+                &local,
+                &mut me.cache,
+                &mut me.sampler,
+                words,
+                &mut me.rng,
+                me.envs,
+                recipe.meta,
+                device,
+            )
+        } else {
+            let (loss, tape, stats) = a2c_loss(
+                &local,
+                &mut me.cache,
+                &mut me.sampler,
+                words,
+                &mut me.rng,
+                me.envs,
+                device,
+            );
+            if stats.loss.is_finite() {
+                let (grads, norm) = round_gradients(recipe.rule, loss, tape, stats.episodes);
+                (Some(grads), stats, norm)
+            } else {
+                (None, stats, f32::NAN)
+            }
+        };
+        if let Some(grads) = grads {
             let mut g = shared
                 .lock()
                 .expect("a worker panicked holding the shared policy");
@@ -712,6 +731,7 @@ mod tests {
                     rule: UpdateRule::Rounds,
                     lr: 1e-3,
                     curriculum_until: 0,
+                    meta: crate::meta::SecondOrder::All,
                 };
                 scope.spawn(move || a3c_worker(worker, shared, stop, sender, words, &recipe, ad));
             }

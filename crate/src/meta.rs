@@ -512,6 +512,44 @@ pub fn round_gradients(
     out
 }
 
+/// One adaptive round's update (the step of `train --adapt`, and of each of its A3C workers):
+/// `envs` episodes adapting as they play from θ_0 = `policy`, and each one's meta-gradient, one
+/// optimiser step per episode. Returns the gradients (`None` when the round's loss is not
+/// finite), the round's statistics and the mean norm of the episodes' meta-gradients.
+#[allow(clippy::too_many_arguments)]
+pub fn adaptive_round(
+    policy: &Policy,
+    cache: &mut FeatureCache,
+    sampler: &mut TrainingSampler,
+    words: &WordVectors,
+    rng: &mut Rng,
+    envs: usize,
+    second_order: SecondOrder,
+    ad: &Device,
+) -> (Option<HashMap<ParamId, Gradient>>, UpdateStats, f32) {
+    let frozen = policy.valid();
+    let device = ad.clone().inner();
+    let (played, stats) = adaptive_rollout(&frozen, cache, sampler, words, rng, envs, &device);
+    if !stats.loss.is_finite() {
+        return (None, stats, f32::NAN);
+    }
+    let settings = MetaSettings {
+        alpha: frozen.config.adaptation.expect("an adaptive policy").alpha,
+        epsilon: META_EPSILON,
+        second_order,
+    };
+    let metas = meta_gradients(&frozen, &played, settings, ad);
+    let grads = round_gradients(&metas, &parameter_shapes(&frozen));
+    let norms: Vec<f64> = grads
+        .values()
+        .map(Gradient::squared_norms)
+        .fold(vec![0.0; metas.len()], |acc, n| {
+            acc.iter().zip(n).map(|(a, b)| a + b).collect()
+        });
+    let norm = norms.iter().map(|n| n.sqrt() as f32).sum::<f32>() / norms.len().max(1) as f32;
+    (Some(grads), stats, norm)
+}
+
 /// One training round of adaptive episodes (docs/ADAPTIVE.md §2): `n_envs` episodes (capped at
 /// 30 steps) sampled in lockstep from θ_0 (`policy`, on a plain device), each with its own
 /// dropout stream, adapting as it plays — after every 6 steps of an episode still running, one

@@ -268,6 +268,7 @@ fn learning_figures(
                     rule: UpdateRule::Mean,
                     lr: 1e-4,
                     curriculum_until: 0,
+                    meta: SecondOrder::All,
                 };
                 scope.spawn(move || a3c_worker(worker, shared, stop, sender, words, &recipe, ad));
             }

@@ -12,7 +12,6 @@ use spatial_nav::a2c::{
     a2c_loss, a3c_worker, apply_update, backend_device, curriculum_max_optimal, A3cRecipe,
     A3cShared, A3cUpdate, A3cWorker, UpdateRule,
 };
-use spatial_nav::adapt::parameter_shapes;
 use spatial_nav::amsgrad::Amsgrad;
 use spatial_nav::artifacts::{
     add_to_weights_index, load_encoder, load_policy, module_bytes, write_atomic, ArtifactKind,
@@ -24,10 +23,7 @@ use spatial_nav::encoder::{
     normalise_features, supervision_loss, visibility_loss, Encoder, FEATURE_DIM,
 };
 use spatial_nav::episodes::{fixed_set, Episode, TrainingSampler};
-use spatial_nav::meta::{
-    adaptive_rollout, meta_gradients, round_gradients as meta_round_gradients, MetaSettings,
-    SecondOrder, META_EPSILON,
-};
+use spatial_nav::meta::{adaptive_round, SecondOrder};
 use spatial_nav::metrics::{roc_auc, Outcome, Report};
 use spatial_nav::model::{Adaptation, ModelConfig, ModelKind, Policy};
 use spatial_nav::observe::{cell_labels, observation_chw, visibility_labels, GRID_CELLS, OBS_SIZE};
@@ -97,7 +93,8 @@ struct Args {
     /// Train SAVN's adaptive agent (docs/ADAPTIVE.md): every episode adapts with inner SGD
     /// steps on a learned loss, and each episode's update is its meta-gradient through them
     /// (α 0.01 for ours and the ablations, 1e-4 for the baseline, which adaptive is SAVN).
-    /// Needs --update rounds and --workers 1; nothing is clipped, as in SAVN.
+    /// Needs --update rounds; with --workers N each A3C worker steps on its own episodes'
+    /// meta-gradients (SAVN's runner). Nothing is clipped, as in SAVN.
     #[arg(long)]
     adapt: bool,
     /// The adaptive meta-gradient's second-order terms: exact (all of them) or
@@ -291,9 +288,6 @@ fn run(args: Args) -> Result<(), String> {
         return Err(
             "--adapt trains with the paper's rounds (one step per episode's meta-gradient): pass --update rounds".into(),
         );
-    }
-    if args.adapt && args.workers > 1 {
-        return Err("--adapt with A3C workers is not implemented: use --workers 1".into());
     }
     if !(0.0..=1.0).contains(&args.curriculum) {
         return Err(format!(
@@ -591,10 +585,9 @@ fn validation_subset(n: usize) -> Vec<Episode> {
     set.episodes.into_iter().step_by(k).take(n).collect()
 }
 
-/// One round of adaptive training: `args.envs` episodes adapting as they play, each one's
-/// meta-gradient, and one AMSGrad step per episode in sequence (nothing clipped, as in SAVN).
-/// Returns the policy (unchanged when the loss is not finite), the round's statistics and the
-/// mean norm of the episodes' meta-gradients.
+/// One round of adaptive training ([`adaptive_round`]) applied: one AMSGrad step per episode's
+/// meta-gradient, nothing clipped (as SAVN). Returns the policy (unchanged when the loss is not
+/// finite), the round's statistics and the mean norm of the episodes' meta-gradients.
 #[allow(clippy::too_many_arguments)]
 fn adaptive_update(
     policy: Policy,
@@ -606,28 +599,13 @@ fn adaptive_update(
     args: &Args,
     ad: &Device,
 ) -> (Policy, spatial_nav::a2c::UpdateStats, f32) {
-    let frozen = policy.valid();
-    let device = ad.clone().inner();
-    let (played, stats) = adaptive_rollout(&frozen, cache, sampler, words, rng, args.envs, &device);
-    if !stats.loss.is_finite() {
-        return (policy, stats, f32::NAN);
+    let (grads, stats, norm) = adaptive_round(
+        &policy, cache, sampler, words, rng, args.envs, args.meta, ad,
+    );
+    match grads {
+        Some(grads) => (optim.step(learning_rate(args), policy, &grads), stats, norm),
+        None => (policy, stats, norm),
     }
-    let alpha = frozen.config.adaptation.expect("an adaptive policy").alpha;
-    let settings = MetaSettings {
-        alpha,
-        epsilon: META_EPSILON,
-        second_order: args.meta,
-    };
-    let metas = meta_gradients(&frozen, &played, settings, ad);
-    let grads = meta_round_gradients(&metas, &parameter_shapes(&frozen));
-    let norms: Vec<f64> = grads
-        .values()
-        .map(|g| g.squared_norms())
-        .fold(vec![0.0; metas.len()], |acc, n| {
-            acc.iter().zip(n).map(|(a, b)| a + b).collect()
-        });
-    let norm = norms.iter().map(|n| n.sqrt() as f32).sum::<f32>() / norms.len().max(1) as f32;
-    (optim.step(learning_rate(args), policy, &grads), stats, norm)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -744,6 +722,7 @@ fn train_policy(
         rule: args.update,
         lr: learning_rate(args),
         curriculum_until,
+        meta: args.meta,
     };
     std::thread::scope(|scope| -> Result<(), String> {
         if args.workers > 1 {
