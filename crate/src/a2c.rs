@@ -65,6 +65,22 @@ pub struct UpdateStats {
     pub entropy: f32,
 }
 
+/// SAVN's A2C loss of each step (SPEC §5), elementwise: the policy term
+/// −log π(a)·A − 0.01·H(π) and the value term ½(R − V)² (weighted by `VALUE_LOSS_COEF` in the
+/// loss), from the chosen actions' log-probabilities, the entropies, the advantages, the returns
+/// and the values.
+pub fn savn_loss_terms(
+    logp_a: Tensor<1>,
+    entropy: Tensor<1>,
+    advantages: Tensor<1>,
+    returns: Tensor<1>,
+    values: Tensor<1>,
+) -> (Tensor<1>, Tensor<1>) {
+    let policy = -(logp_a * advantages) - entropy * ENTROPY_COEF;
+    let value = (returns - values).powf_scalar(2.0) * 0.5;
+    (policy, value)
+}
+
 /// One round of A2C: `n_envs` training episodes (capped at 30 steps) run in lockstep through the
 /// autodiff policy from the same parameters. Returns the SAVN loss summed over the episodes
 /// (each episode's own loss is its term), the tape that turns it into gradients — averaged
@@ -188,8 +204,9 @@ pub fn a2c_loss(
     let ent_t = Tensor::cat(entropies, 0);
     let val_t = Tensor::cat(values, 0);
     let n = n_envs as f32;
-    let policy_loss = (-(logp_t * adv_t) - ent_t.clone() * ENTROPY_COEF).sum();
-    let value_loss = ((ret_t - val_t).powf_scalar(2.0) * 0.5).sum();
+    let (policy_terms, value_terms) = savn_loss_terms(logp_t, ent_t.clone(), adv_t, ret_t, val_t);
+    let policy_loss = policy_terms.sum();
+    let value_loss = value_terms.sum();
     let loss = policy_loss.clone() + value_loss.clone() * VALUE_LOSS_COEF;
     // The statistics are per episode (the mean update's loss).
     let stats = UpdateStats {

@@ -399,11 +399,7 @@ pub fn replay(
             f.extend_from_slice(&w.features[t]);
         }
         let feats = Tensor::<3>::from_data(TensorData::new(f, [b, CELLS, dv]), device);
-        let drop = match &mut dropout {
-            Dropout::Off => Dropout::Off,
-            Dropout::Shared(r) => Dropout::Shared(r),
-            Dropout::PerRow(r) => Dropout::PerRow(r),
-        };
+        let drop = dropout.reborrow();
         let out = policy.step_adapted(
             feats,
             words.clone(),
@@ -546,14 +542,6 @@ mod tests {
         t.into_data().try_to_vec::<f32>().unwrap()
     }
 
-    fn max_relative(a: &[f32], b: &[f32]) -> f32 {
-        let scale = a.iter().fold(1e-6f32, |m, x| m.max(x.abs()));
-        a.iter()
-            .zip(b)
-            .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()))
-            / scale
-    }
-
     /// Two inner steps on three episodes with their own windows, in the batch's low-rank form,
     /// then one more window: its outputs equal each episode's materialised copy θ_0 + Δ run
     /// alone, and so does each step's gradient (plain autodiff on the copy).
@@ -630,7 +618,7 @@ mod tests {
                             );
                             continue;
                         }
-                        let diff = max_relative(&want, &got);
+                        let diff = crate::model::relative_difference(&want, &got);
                         assert!(
                             diff < 1e-4,
                             "{kind:?} round {round} episode {e} {id:?} {shape:?}: {diff}"
@@ -683,7 +671,7 @@ mod tests {
             let base = policy.step(feats.clone(), words.clone(), &state, None);
             let (lt, ht) = (floats(together.logits), floats(together.state.h));
             assert!(
-                max_relative(&floats(base.logits), &lt) > 1e-4,
+                crate::model::relative_difference(&floats(base.logits), &lt) > 1e-4,
                 "{kind:?}: the deltas change nothing"
             );
             for e in 0..3 {

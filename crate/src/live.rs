@@ -312,7 +312,7 @@ mod tests {
     use crate::artifacts::{load_encoder, load_policy, Manifest};
     use crate::episodes::fixed_set;
     use crate::rollout::run_policy_episodes;
-    use crate::scene::Split;
+    use crate::scene::{SceneId, Split};
     use burn::prelude::*;
     use std::collections::HashMap;
 
@@ -325,24 +325,40 @@ mod tests {
         (m, std::fs::read(dir.join(format!("{name}.bpk"))).unwrap())
     }
 
+    /// Every `step`-th fixed test episode, its worlds, and a feature cache of the shipped encoder.
+    fn test_episodes(
+        step: usize,
+        device: &Device,
+    ) -> (Vec<Episode>, HashMap<SceneId, Arc<World>>, FeatureCache) {
+        let (em, eb) = shipped("encoder");
+        let set = fixed_set(Split::Test).unwrap();
+        let episodes: Vec<Episode> = set.episodes.iter().step_by(step).cloned().collect();
+        let worlds = episodes
+            .iter()
+            .map(|e| (e.scene, Arc::new(World::generate(e.scene))))
+            .collect();
+        let cache = FeatureCache::new(load_encoder(&em, &eb, device).unwrap(), device.clone());
+        (episodes, worlds, cache)
+    }
+
+    /// A live run of `ep` by the policy, with the action stream of evaluator episode `k`.
+    fn policy_run(world: &Arc<World>, ep: &Episode, k: usize, device: &Device) -> LiveRun {
+        let driver = Driver::Policy {
+            name: "ours".into(),
+            recurrent: Box::new(Recurrent::zeros(1, device)),
+        };
+        LiveRun::new(world.clone(), ep.clone(), driver, episode_seed(0, k)).unwrap()
+    }
+
     /// The live stepper (batch 1) replays the batched evaluator's actions on fixed test episodes.
     #[test]
     fn live_policy_replays_the_evaluator() {
         let device = Device::flex();
         let words = WordVectors::builtin();
-        let (em, eb) = shipped("encoder");
         let (pm, pb) = shipped("ours");
         let policy = load_policy(&pm, &pb, None, words.id(), &device).unwrap();
-        let set = fixed_set(Split::Test).unwrap();
         // Every 10th test episode: 100 episodes over all 20 test scenes.
-        let picks: Vec<usize> = (0..set.episodes.len()).step_by(10).collect();
-        let worlds: HashMap<_, _> = picks
-            .iter()
-            .map(|&i| set.episodes[i].scene)
-            .map(|id| (id, Arc::new(World::generate(id))))
-            .collect();
-        let mut cache = FeatureCache::new(load_encoder(&em, &eb, &device).unwrap(), device.clone());
-        let episodes: Vec<Episode> = picks.iter().map(|&i| set.episodes[i].clone()).collect();
+        let (episodes, worlds, mut cache) = test_episodes(10, &device);
         // Lockstep batches of 25 (the evaluator's way), then each episode alone, live.
         let batched = run_policy_episodes(
             &policy,
@@ -358,16 +374,7 @@ mod tests {
         );
         let mut steps = 0;
         for (k, ep) in episodes.iter().enumerate() {
-            let mut run = LiveRun::new(
-                worlds[&ep.scene].clone(),
-                ep.clone(),
-                Driver::Policy {
-                    name: "ours".into(),
-                    recurrent: Box::new(Recurrent::zeros(1, &device)),
-                },
-                episode_seed(0, k),
-            )
-            .unwrap();
+            let mut run = policy_run(&worlds[&ep.scene], ep, k, &device);
             let mut live = Vec::new();
             while !run.done() {
                 let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();
@@ -396,7 +403,6 @@ mod tests {
         use crate::model::Adaptation;
         let device = Device::flex();
         let words = WordVectors::builtin();
-        let (em, eb) = shipped("encoder");
         let (pm, pb) = shipped("ours");
         // The shipped θ_0 with a fresh learned loss and a large α, so adapting shows.
         let adaptation = Adaptation {
@@ -406,15 +412,7 @@ mod tests {
         let policy = load_policy(&pm, &pb, None, words.id(), &device)
             .unwrap()
             .with_adaptation(adaptation, 3);
-        let set = fixed_set(Split::Test).unwrap();
-        let picks: Vec<usize> = (0..set.episodes.len()).step_by(50).collect();
-        let worlds: HashMap<_, _> = picks
-            .iter()
-            .map(|&i| set.episodes[i].scene)
-            .map(|id| (id, Arc::new(World::generate(id))))
-            .collect();
-        let mut cache = FeatureCache::new(load_encoder(&em, &eb, &device).unwrap(), device.clone());
-        let episodes: Vec<Episode> = picks.iter().map(|&i| set.episodes[i].clone()).collect();
+        let (episodes, worlds, mut cache) = test_episodes(50, &device);
         let run = |adapt: bool, cache: &mut FeatureCache| {
             run_policy_episodes(
                 &policy,
@@ -439,16 +437,7 @@ mod tests {
         assert!(differ > 0, "adaptation changed no trajectory");
         let mut inner_steps = 0;
         for (k, ep) in episodes.iter().enumerate() {
-            let mut run = LiveRun::new(
-                worlds[&ep.scene].clone(),
-                ep.clone(),
-                Driver::Policy {
-                    name: "ours".into(),
-                    recurrent: Box::new(Recurrent::zeros(1, &device)),
-                },
-                episode_seed(0, k),
-            )
-            .unwrap();
+            let mut run = policy_run(&worlds[&ep.scene], ep, k, &device);
             let mut live = Vec::new();
             while !run.done() {
                 let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();

@@ -16,7 +16,7 @@
 //! φ receives gradient only through the inner steps' terms; the adjoints of the LSTM's big
 //! weights stay sums of outer products, as the deltas do ([`EpisodeDelta`]).
 
-use crate::a2c::{UpdateStats, ENTROPY_COEF, VALUE_LOSS_COEF};
+use crate::a2c::{savn_loss_terms, UpdateStats, ENTROPY_COEF, VALUE_LOSS_COEF};
 use crate::adapt::{
     adapted_parameters, batch_deltas, inner_gradients, parameter_shapes, replay, EpisodeDelta,
     HostDelta, Replayed, Window,
@@ -95,26 +95,31 @@ pub struct MetaGradient {
 
 /// Each window's A2C loss (SPEC §5), per row [B]: Σ_t −log π(a_t)·A_t − 0.01·H(π_t) +
 /// 0.5 · ½(R_t − V_t)², with the advantages and returns fixed by the rollout.
-fn window_loss(replayed: &Replayed, windows: &[&PlayedWindow], device: &Device) -> Tensor<1> {
+/// `logits` and `values` are the replay's per-step outputs; rows beyond `windows` are ignored.
+fn window_loss(
+    logits: &[Tensor<2>],
+    values: &[Tensor<2>],
+    windows: &[&PlayedWindow],
+    device: &Device,
+) -> Tensor<1> {
     let b = windows.len();
     let column = |f: &dyn Fn(&PlayedWindow) -> f32| {
         let v: Vec<f32> = windows.iter().map(|w| f(w)).collect();
         Tensor::<1>::from_data(TensorData::new(v, [b]), device)
     };
     let mut total: Option<Tensor<1>> = None;
-    for (t, (logits, value)) in replayed.logits.iter().zip(&replayed.values).enumerate() {
+    for (t, (logits, value)) in logits.iter().zip(values).enumerate() {
+        let logits = logits.clone().narrow(0, 0, b);
         let logp = log_softmax(logits.clone(), 1);
-        let entropy = -(softmax(logits.clone(), 1) * logp.clone())
-            .sum_dim(1)
-            .reshape([b]);
+        let entropy = -(softmax(logits, 1) * logp.clone()).sum_dim(1).reshape([b]);
         let chosen: Vec<i64> = windows.iter().map(|w| w.actions[t] as i64).collect();
         let idx = Tensor::<2, Int>::from_data(TensorData::new(chosen, [b, 1]), device);
         let logp_a = logp.gather(1, idx).reshape([b]);
         let adv = column(&|w| w.advantages[t]);
         let ret = column(&|w| w.returns[t]);
-        let v = value.clone().reshape([b]);
-        let term = -(logp_a * adv) - entropy * ENTROPY_COEF
-            + (ret - v).powf_scalar(2.0) * (0.5 * VALUE_LOSS_COEF);
+        let v = value.clone().narrow(0, 0, b).reshape([b]);
+        let (policy_term, value_term) = savn_loss_terms(logp_a, entropy, adv, ret, v);
+        let term = policy_term + value_term * VALUE_LOSS_COEF;
         total = Some(match total {
             Some(s) => s + term,
             None => term,
@@ -238,15 +243,7 @@ pub fn meta_gradients(
             );
             let b = es.len();
             let m = inner.len();
-            let base_rows = |t: Tensor<2>| t.narrow(0, 0, b);
-            let base_played = Replayed {
-                rows: played.rows.clone().narrow(0, 0, b),
-                logits: played.logits.iter().cloned().map(base_rows).collect(),
-                values: played.values.iter().cloned().map(base_rows).collect(),
-                start: played.start.clone(),
-                end: played.end.clone(),
-            };
-            let mut total = window_loss(&base_played, &base, ad).sum();
+            let mut total = window_loss(&played.logits, &played.values, &base, ad).sum();
             if es.iter().any(|&e| state_bar[e].is_some()) {
                 let stack = |part: usize, width: usize| {
                     let mut v = Vec::with_capacity(b * width);
@@ -427,7 +424,12 @@ pub fn play_fixed(
             ad,
             false,
         );
-        loss += floats(window_loss(&replayed, &[&played], ad))[0] as f64;
+        loss += floats(window_loss(
+            &replayed.logits,
+            &replayed.values,
+            &[&played],
+            ad,
+        ))[0] as f64;
         if played.adapted_after {
             let inner = inner_gradients(
                 policy,

@@ -63,6 +63,15 @@ pub enum Dropout<'a> {
 }
 
 impl<'a> Dropout<'a> {
+    /// The same source for one more step, borrowed.
+    pub fn reborrow(&mut self) -> Dropout<'_> {
+        match self {
+            Dropout::Off => Dropout::Off,
+            Dropout::Shared(r) => Dropout::Shared(r),
+            Dropout::PerRow(r) => Dropout::PerRow(r),
+        }
+    }
+
     pub fn from_option(rng: Option<&'a mut Rng>) -> Dropout<'a> {
         match rng {
             Some(r) => Dropout::Shared(r),

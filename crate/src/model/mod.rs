@@ -589,6 +589,17 @@ pub fn parameter_count<M: Module>(m: &M) -> usize {
     m.num_params()
 }
 
+/// The largest difference of `b` from `a`, relative to `a`'s largest magnitude (tests).
+#[cfg(test)]
+pub(crate) fn relative_difference(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    let scale = a.iter().fold(1e-6f32, |m, x| m.max(x.abs()));
+    a.iter()
+        .zip(b)
+        .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()))
+        / scale
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -980,16 +991,6 @@ mod tests {
             .convert::<f32>()
             .try_into_vec::<f32>()
             .unwrap()
-    }
-
-    /// The largest difference of `b` from `a`, relative to `a`'s largest magnitude.
-    fn relative_difference(a: &[f32], b: &[f32]) -> f32 {
-        assert_eq!(a.len(), b.len());
-        let scale = a.iter().fold(1e-6f32, |m, x| m.max(x.abs()));
-        a.iter()
-            .zip(b)
-            .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()))
-            / scale
     }
 
     #[test]
