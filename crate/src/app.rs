@@ -121,7 +121,7 @@ impl App {
         let policy = load_policy(&m, bytes, None, self.words.id(), &self.device)
             .map_err(|e| format!("policy weights: {e}"))?;
         let info = PolicyInfo {
-            name: policy.config.kind.name().to_string(),
+            name: policy.config.name(),
             parameters: policy.num_params(),
             training_episodes: m.training_episodes,
             best_val_success: m.best_val_success,

@@ -30,6 +30,9 @@ pub struct Progress {
     pub rng_state: Option<u64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sampler_rng_state: Option<u64>,
+    /// Episodes the `--init` policy had been trained for before this run (0 for a fresh start).
+    #[serde(default)]
+    pub init_episodes: u64,
     /// SHA-256 of the checkpoint's `optimizer.state` (`None` in the old layout).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub optimizer_sha256: Option<String>,

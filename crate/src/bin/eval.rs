@@ -188,7 +188,7 @@ fn load_model(
     let name = manifest
         .model
         .as_ref()
-        .map(|c| c.kind.name().to_string())
+        .map(|c| c.name())
         .unwrap_or_default();
     Ok((policy, encoder, name))
 }

@@ -72,6 +72,12 @@ struct Args {
     /// Continue from the run folder's last checkpoint.
     #[arg(long)]
     resume: bool,
+    /// Start from this trained policy (<name>.bpk with its <name>.json beside it) instead of a
+    /// fresh initialisation: same model and encoder as this run. With --adapt a non-adaptive
+    /// policy gains a freshly initialised learned loss (fine-tuning a trained agent into an
+    /// adaptive one). Ignored when --resume finds a checkpoint.
+    #[arg(long, value_name = "BPK")]
+    init: Option<PathBuf>,
     /// Compute backend: flex or ndarray.
     #[arg(long, default_value = "flex", value_parser = ["flex", "ndarray"])]
     backend: String,
@@ -238,6 +244,50 @@ fn read_artifact(dir: &Path, name: &str) -> Result<Option<(Manifest, Vec<u8>)>, 
     let m = Manifest::from_json(&text).map_err(|e| format!("{}: {e}", mp.display()))?;
     let bytes = std::fs::read(&bp).map_err(|e| format!("cannot read {}: {e}", bp.display()))?;
     Ok(Some((m, bytes)))
+}
+
+/// `--init`: the policy a run starts from, and the episodes it was trained for. A
+/// non-adaptive policy gains a fresh learned loss when the run adapts (`seed` draws it).
+fn warm_start(
+    path: &Path,
+    args: &Args,
+    kind: ModelKind,
+    encoder_sha: &str,
+    words: &WordVectors,
+    device: &Device,
+) -> Result<(Policy, u64), String> {
+    let name = path
+        .file_stem()
+        .and_then(|n| n.to_str())
+        .ok_or_else(|| format!("--init {}: not a weights file", path.display()))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let (m, bytes) = read_artifact(dir, name)?.ok_or_else(|| {
+        format!(
+            "--init {}: needs {name}.bpk and {name}.json in {}",
+            path.display(),
+            dir.display()
+        )
+    })?;
+    if m.encoder_sha256.as_deref() != Some(encoder_sha) {
+        return Err(format!(
+            "--init {}: trained on encoder {}, but this run's encoder is {encoder_sha}",
+            path.display(),
+            m.encoder_sha256.as_deref().unwrap_or("?")
+        ));
+    }
+    let policy = load_policy(&m, &bytes, Some(kind), words.id(), device)
+        .map_err(|e| format!("--init {}: {e}", path.display()))?;
+    let policy = match (policy.config.adaptation.is_some(), args.adapt) {
+        (false, true) => policy.with_adaptation(Adaptation::for_kind(kind), args.seed),
+        (true, false) => {
+            return Err(format!(
+                "--init {}: an adaptive policy; pass --adapt to train it on",
+                path.display()
+            ))
+        }
+        _ => policy,
+    };
+    Ok((policy, m.training_episodes))
 }
 
 fn write_artifact(dir: &Path, name: &str, manifest: &Manifest, bytes: &[u8]) -> Result<(), String> {
@@ -667,6 +717,16 @@ fn train_policy(
             run_dir.display()
         ));
     }
+    if let (false, Some(path)) = (resumed, &args.init) {
+        let (start, episodes) = warm_start(path, args, kind, encoder_sha, words, &ad)?;
+        eprintln!(
+            "starting from {} ({episodes} episodes of training)",
+            path.display()
+        );
+        policy = start;
+        progress.init_episodes = episodes;
+    }
+    config = policy.config.clone();
     let params = policy.num_params();
     eprintln!("model {}: {} parameters", kind.name(), params);
     let train_worlds: Vec<Arc<World>> = ids.iter().map(|id| worlds[id].clone()).collect();
@@ -744,15 +804,6 @@ fn train_policy(
         drop(sender);
         let outcome = (|| -> Result<(), String> {
             while progress.updates < total_updates {
-                if args.max_minutes > 0.0
-                    && started.elapsed().as_secs_f64() > args.max_minutes * 60.0
-                {
-                    eprintln!(
-                        "time limit of {} minutes reached at update {}",
-                        args.max_minutes, progress.updates
-                    );
-                    break;
-                }
                 let (stats, grad_norm, max_l) = if args.workers > 1 {
                     let u = updates
                         .recv()
@@ -863,7 +914,10 @@ fn train_policy(
                     "steps_per_s": steps_per_s, "grad_norm": grad_norm, "max_optimal": max_l, "feature_cache_mb": cache.bytes() as f64 / 1e6,
                     "peak_rss_mb": peak_rss_mb(),
                 });
-                let is_last = progress.updates == total_updates;
+                // A run out of time validates and checkpoints where it stops, as at its end.
+                let out_of_time = args.max_minutes > 0.0
+                    && started.elapsed().as_secs_f64() > args.max_minutes * 60.0;
+                let is_last = progress.updates == total_updates || out_of_time;
                 if progress.episodes >= next_val || is_last {
                     while next_val <= progress.episodes {
                         next_val += val_interval;
@@ -889,7 +943,7 @@ fn train_policy(
                     .into_iter()
                     .map(|(o, _)| o)
                     .collect();
-                    let report = Report::new(kind.name(), "val-subset", &outcomes);
+                    let report = Report::new(&config.name(), "val-subset", &outcomes);
                     let s = report.overall.success;
                     progress.last_val_success = Some(s);
                     line["val_success"] = s.into();
@@ -898,7 +952,7 @@ fn train_policy(
                     let mut m = Manifest::new(ArtifactKind::Policy, &bytes, params);
                     m.model = Some(config.clone());
                     m.word_vectors = Some(words.id().to_string());
-                    m.training_episodes = progress.episodes;
+                    m.training_episodes = progress.init_episodes + progress.episodes;
                     m.encoder_sha256 = Some(encoder_sha.to_string());
                     if progress.best_val_success.is_none_or(|b| s > b) {
                         progress.best_val_success = Some(s);
@@ -927,6 +981,13 @@ fn train_policy(
                 } else {
                     writeln!(log, "{line}").map_err(|e| e.to_string())?;
                 }
+                if out_of_time {
+                    eprintln!(
+                        "time limit of {} minutes reached at update {}",
+                        args.max_minutes, progress.updates
+                    );
+                    break;
+                }
             }
             Ok(())
         })();
@@ -937,16 +998,16 @@ fn train_policy(
     write_curve(&run_dir, kind, args.seed)?;
     // Export the best-validation checkpoint for the page.
     let (m, bytes) = read_artifact(&run_dir, "best")?.ok_or("no validated checkpoint to export")?;
-    write_artifact(&args.out, kind.name(), &m, &bytes)?;
-    add_to_weights_index(&args.out, kind.name())?;
+    let name = config.name();
+    write_artifact(&args.out, &name, &m, &bytes)?;
+    add_to_weights_index(&args.out, &name)?;
     println!(
-        "trained {} for {} episodes ({} env steps) in {:.1} min; best validation Success {:.1}%; exported {}",
-        kind.name(),
+        "trained {name} for {} episodes ({} env steps) in {:.1} min; best validation Success {:.1}%; exported {}",
         progress.episodes,
         progress.env_steps,
         progress.elapsed_s / 60.0,
         progress.best_val_success.unwrap_or(0.0),
-        args.out.join(format!("{}.bpk", kind.name())).display()
+        args.out.join(format!("{name}.bpk")).display()
     );
     Ok(())
 }

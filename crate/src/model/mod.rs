@@ -139,6 +139,16 @@ impl ModelConfig {
             adaptation: None,
         }
     }
+
+    /// The policy's name on the page, in reports and as its weights' file name: the kind's
+    /// name, "savn" for the adaptive baseline (SAVN is that model), "<kind>-adaptive" otherwise.
+    pub fn name(&self) -> String {
+        match (self.adaptation, self.kind) {
+            (None, kind) => kind.name().to_string(),
+            (Some(_), ModelKind::Baseline) => "savn".to_string(),
+            (Some(_), kind) => format!("{}-adaptive", kind.name()),
+        }
+    }
 }
 
 /// SAVN's adaptation (docs/ADAPTIVE.md §2): after every `window` steps of an episode that is
