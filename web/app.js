@@ -137,15 +137,19 @@ function guard(f) {
 function makePanel(el) {
   el.append($('panel-template').content.cloneNode(true));
   const panel = {
-    el, run: null, agent: null, views: [], attention: 'p',
+    el, run: null, agent: null, views: [], attention: 'p', theta0: false,
     view: el.querySelector('.view'), probs: el.querySelector('.probs'), beta: el.querySelector('.beta'),
     result: el.querySelector('.result'), name: el.querySelector('.agent-name'),
-    range: el.querySelector('.range'),
+    range: el.querySelector('.range'), params: el.querySelector('.toggles.params'),
   };
-  const group = `att-${el.id}`;
-  el.querySelectorAll('.toggles input').forEach((input) => {
-    input.name = group;
+  el.querySelectorAll('.toggles:not(.params) input').forEach((input) => {
+    input.name = `att-${el.id}`;
     input.addEventListener('change', () => { panel.attention = input.value; drawPanel(panel); });
+  });
+  // An adaptive agent's attention with its adapted parameters θ_k or with θ_0 on the same state.
+  panel.params.querySelectorAll('input').forEach((input) => {
+    input.name = `params-${el.id}`;
+    input.addEventListener('change', () => { panel.theta0 = input.value === 'theta0'; drawPanel(panel); });
   });
   return panel;
 }
@@ -289,10 +293,14 @@ function drawPanel(p) {
   const v = p.views.at(-1);
   const last = [...p.views].reverse().find((x) => x.maps);
   p.range.textContent = '';
+  p.params.hidden = !p.views.some((x) => x.adaptation);
+  // θ_0's maps exist once an inner step has made θ_k differ from θ_0; before that they are one.
+  const theta0 = p.theta0 && !p.params.hidden;
   if (last && p.attention !== 'none') {
     // Min–max scaled so the map's structure shows even when it is close to uniform (1/49);
     // the range below says how peaked it really is.
-    const cells = last.maps[p.attention];
+    const maps = theta0 ? last.maps_theta0 ?? last.maps : last.maps;
+    const cells = maps[p.attention];
     const max = Math.max(...cells), min = Math.min(...cells);
     const span = max - min > 1e-6 ? max - min : 1;
     const small = document.createElement('canvas');
@@ -310,7 +318,8 @@ function drawPanel(p) {
     ctx.imageSmoothingQuality = 'high';
     ctx.drawImage(small, 0, 0, VIEW, VIEW);
     ctx.restore();
-    p.range.textContent = `${p.attention} from ${min.toFixed(4)} to ${max.toFixed(4)} (uniform = ${(1 / 49).toFixed(4)}); step ${last.step}`;
+    const params = p.params.hidden ? '' : theta0 ? (last.maps_theta0 ? ' · θ_0' : ' · θ_0 (= θ_k: no inner step yet)') : ' · θ_k';
+    p.range.textContent = `${p.attention} from ${min.toFixed(4)} to ${max.toFixed(4)} (uniform = ${(1 / 49).toFixed(4)}); step ${last.step}${params}`;
   } else if (p.agent !== 'human' && p.agent !== 'random' && p.agent !== 'oracle' && p.views.length > 1 && !last) {
     p.range.textContent = `${p.agent} has no spatial attention`;
   }

@@ -69,6 +69,9 @@ pub struct StepView {
     pub probs: Option<Vec<f32>>,
     /// The attention of the step, for policies that have one (not the baseline).
     pub maps: Option<MapsView>,
+    /// The same step's attention with θ_0 on the same recurrent state, once an adaptive policy
+    /// has taken an inner step (`maps` is θ_k's).
+    pub maps_theta0: Option<MapsView>,
     pub pose: Pose,
     pub target_visible: bool,
     pub done: bool,
@@ -170,9 +173,10 @@ impl LiveRun {
         action: Option<Action>,
         action_ok: bool,
         probs: Option<Vec<f32>>,
-        maps: Option<MapsView>,
+        maps: Option<(MapsView, Option<MapsView>)>,
         adaptation: Option<AdaptView>,
     ) -> StepView {
+        let (maps, maps_theta0) = maps.unzip();
         let taken = self.env.steps();
         StepView {
             step: taken,
@@ -180,6 +184,7 @@ impl LiveRun {
             action_ok,
             probs,
             maps,
+            maps_theta0: maps_theta0.flatten(),
             pose: self.env.pose(),
             target_visible: self.env.target_visible(),
             done: self.done,
@@ -238,9 +243,19 @@ impl LiveRun {
                     &device,
                 );
                 let word = word_batch(words, &[self.episode.target], &device);
-                let out = match policy.adaptation() {
+                // The baseline has no attention: its uniform placeholder maps are not shown.
+                let attends = policy.config.kind.has_spatial_attention();
+                let (out, maps_theta0) = match policy.adaptation() {
                     Some((adaptation, _)) => {
                         let adapting = self.adapting.get_or_insert_with(Adapting::default);
+                        // Once θ_k differs from θ_0, θ_0's attention on the same state too.
+                        let theta0 = (attends && adapting.delta.inner_steps > 0).then(|| {
+                            maps_view(
+                                &policy
+                                    .step(feats.clone(), word.clone(), recurrent, None)
+                                    .maps,
+                            )
+                        });
                         let taken = self.env.steps() as usize;
                         begin_adapted_step(
                             &mut [(&mut *adapting, taken)],
@@ -249,27 +264,17 @@ impl LiveRun {
                             &[words.vector(self.episode.target)],
                             adaptation,
                         );
-                        adapted_step(policy, feats, word, recurrent, &[&*adapting], &device)
+                        let out =
+                            adapted_step(policy, feats, word, recurrent, &[&*adapting], &device);
+                        (out, theta0)
                     }
-                    None => policy.step(feats, word, recurrent, None),
+                    None => (policy.step(feats, word, recurrent, None), None),
                 };
                 let probs = to_vec(softmax(out.logits, 1));
                 let a = Action::ALL[sample_action(&probs, &mut self.rng)];
-                let m = &out.maps;
-                // The baseline has no attention: its uniform placeholder maps are not shown.
-                let maps = policy
-                    .config
-                    .kind
-                    .has_spatial_attention()
-                    .then(|| MapsView {
-                        p: to_vec(m.p.clone()),
-                        p_g: to_vec(m.p_g.clone()),
-                        p_a: to_vec(m.p_a.clone()),
-                        p_m: to_vec(m.p_m.clone()),
-                        beta: to_vec(m.beta.clone()),
-                    });
+                let maps = attends.then(|| maps_view(&out.maps));
                 **recurrent = out.state;
-                (a, Some(probs), maps)
+                (a, Some(probs), maps.map(|m| (m, maps_theta0)))
             }
         };
         let step = self.env.step(action)?;
@@ -302,6 +307,17 @@ impl LiveRun {
             });
         }
         Ok(self.view_of(Some(action), step.info.action_ok, probs, maps, adaptation))
+    }
+}
+
+/// A step's attention maps as the page reads them.
+fn maps_view(m: &crate::model::AttentionMaps) -> MapsView {
+    MapsView {
+        p: to_vec(m.p.clone()),
+        p_g: to_vec(m.p_g.clone()),
+        p_a: to_vec(m.p_a.clone()),
+        p_m: to_vec(m.p_m.clone()),
+        beta: to_vec(m.beta.clone()),
     }
 }
 
@@ -436,6 +452,7 @@ mod tests {
             .count();
         assert!(differ > 0, "adaptation changed no trajectory");
         let mut inner_steps = 0;
+        let mut theta0_differs = false;
         for (k, ep) in episodes.iter().enumerate() {
             let mut run = policy_run(&worlds[&ep.scene], ep, k, &device);
             let mut live = Vec::new();
@@ -453,11 +470,20 @@ mod tests {
                 let expected = if v.done { (t - 1) / 6 } else { t / 6 }.min(4);
                 assert_eq!(a.inner_steps, expected, "episode {k} step {t}");
                 assert_eq!(a.adapted_norm > 0.0, a.inner_steps > 0);
+                // θ_0's attention comes once an inner step came before this step.
+                let before = a.inner_steps - a.inner_step as usize;
+                assert_eq!(v.maps_theta0.is_some(), before > 0, "episode {k} step {t}");
+                if let (Some(m0), Some(mk)) = (&v.maps_theta0, &v.maps) {
+                    let sum: f32 = m0.p.iter().sum();
+                    assert!((sum - 1.0).abs() < 1e-4, "θ_0's attention sums to {sum}");
+                    theta0_differs |= m0.p.iter().zip(&mk.p).any(|(x, y)| (x - y).abs() > 1e-6);
+                }
             }
             let names: Vec<&str> = batched[k].1.iter().map(|a| a.name()).collect();
             assert_eq!(live, names, "episode {k} ({})", ep.scene);
         }
         assert!(inner_steps > 0, "no episode lasted 6 steps");
+        assert!(theta0_differs, "θ_k's attention never differed from θ_0's");
     }
 
     #[test]
