@@ -8,7 +8,10 @@
 //! took 0.8 s of a round. Here a weight's round gradient stays factored, g_e = Xₑᵀ·Gₑ (the tape's
 //! rows of episode e), and each row of the parameter computes its 12 gradient rows and takes its
 //! 12 steps while it is in cache. The clipping norms come from the Gram form
-//! ‖Xₑᵀ·Gₑ‖² = Σ_{r,r'∈e} (x_r·x_r')(g_r·g_r'), without forming the gradient.
+//! ‖Xₑᵀ·Gₑ‖² = Σ_{r,r'∈e} (x_r·x_r')(g_r·g_r'), without forming the gradient. With many
+//! rows per step (an adaptive episode's meta-gradient has about five times a plain episode's),
+//! the rows no longer fit in cache and one blocked product per step into a reused buffer is
+//! faster ([`DENSE_ROWS_PER_STEP`] picks).
 
 pub use crate::tape::Gradient;
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
@@ -32,8 +35,33 @@ pub struct Amsgrad {
     pub beta_1: f32,
     pub beta_2: f32,
     pub epsilon: f32,
+    /// A factored weight gradient with at least this many rows per step on average is
+    /// multiplied out into dense per-step gradients first (one blocked product each); with fewer,
+    /// each parameter row forms its own ([`DENSE_ROWS_PER_STEP`]).
+    pub dense_rows_per_step: usize,
     states: Vec<Option<Moments>>,
+    scratch: Scratch,
 }
+
+/// The buffer a multiplied-out round gradient is written into, kept between rounds (hundreds
+/// of megabytes for W_ih: allocated afresh each round, its page faults cost a tenth of the
+/// round). A clone starts empty.
+#[derive(Debug, Default)]
+struct Scratch(Vec<f32>);
+
+impl Clone for Scratch {
+    fn clone(&self) -> Scratch {
+        Scratch::default()
+    }
+}
+
+/// Rows per step from which multiplying a factored gradient out pays: forming each parameter
+/// row from the factors streams all of G once per row, which a blocked product does once.
+/// Measured by `bench --optimizer` (ours' W_ih, 12 steps; 2026-12-17, two trainings sharing
+/// the 2 cores): row by row 363 ms at 24 rows per step (a non-adaptive episode) against 410
+/// multiplied out; 1,286 against 580 at 120 (an adaptive episode's meta-gradient, whose
+/// replays at θ_k ± εv, ± 2εv add 4 rows per step of each adapted window).
+pub const DENSE_ROWS_PER_STEP: usize = 32;
 
 /// The header of a saved state.
 const MAGIC: &[u8; 12] = b"SNAMSGRAD001";
@@ -45,7 +73,9 @@ impl Amsgrad {
             beta_1: 0.9,
             beta_2: 0.999,
             epsilon: 1e-3,
+            dense_rows_per_step: DENSE_ROWS_PER_STEP,
             states: Vec::new(),
+            scratch: Scratch::default(),
         }
     }
 
@@ -106,7 +136,9 @@ impl Amsgrad {
         };
         let Moments { m1, m2, max2, .. } = state;
         let avx2 = has_avx2();
-        match grad {
+        let scratch = &mut self.scratch.0;
+        let dense = multiplied_out(grad, self.dense_rows_per_step, std::mem::take(scratch));
+        match dense.as_ref().unwrap_or(grad) {
             Gradient::Stacked { values, steps } => {
                 assert_eq!(values.len(), steps * len, "gradient of another size");
                 const CHUNK: usize = 1 << 12;
@@ -170,6 +202,9 @@ impl Amsgrad {
             }
         }
         state.time += steps as u64;
+        if let Some(Gradient::Stacked { values, .. }) = dense {
+            *scratch = values;
+        }
     }
 
     /// The state as bytes (written atomically with each checkpoint).
@@ -253,9 +288,72 @@ impl Amsgrad {
             beta_1: self.beta_1,
             beta_2: self.beta_2,
             epsilon: self.epsilon,
+            dense_rows_per_step: self.dense_rows_per_step,
             states,
+            scratch: Scratch::default(),
         })
     }
+}
+
+/// A factored gradient with at least `min_rows` rows per step, as dense stacked per-step
+/// gradients (step k: scale_k · X_kᵀ·G_k, one blocked matrix product each) written into
+/// `buffer` (its allocation reused across rounds); `None` for any other gradient.
+fn multiplied_out(grad: &Gradient, min_rows: usize, mut buffer: Vec<f32>) -> Option<Gradient> {
+    let Gradient::Factored {
+        xt,
+        g,
+        offsets,
+        d_in,
+        d_out,
+        scale,
+    } = grad
+    else {
+        return None;
+    };
+    let (steps, n) = (offsets.len() - 1, offsets[offsets.len() - 1]);
+    if n < min_rows.saturating_mul(steps) {
+        return None;
+    }
+    let (d_in, d_out) = (*d_in, *d_out);
+    let len = d_in * d_out;
+    buffer.clear();
+    buffer.resize(steps * len, 0.0);
+    for ((w, dst), &scale) in offsets.windows(2).zip(buffer.chunks_mut(len)).zip(scale) {
+        let rows = w[1] - w[0];
+        if rows == 0 {
+            continue;
+        }
+        // SAFETY: dst is d_in × d_out (row stride d_out); the left factor is columns
+        // w[0]..w[1] of xt, d_in × n (row stride n); the right is rows w[0]..w[1] of g,
+        // n × d_out (row stride d_out): every index the product reads or writes is in bounds.
+        unsafe {
+            gemm::gemm(
+                d_in,
+                d_out,
+                rows,
+                dst.as_mut_ptr(),
+                1,
+                d_out as isize,
+                false,
+                xt.as_ptr().add(w[0]),
+                1,
+                n as isize,
+                g.as_ptr().add(w[0] * d_out),
+                1,
+                d_out as isize,
+                0.0,
+                scale,
+                false,
+                false,
+                false,
+                gemm::Parallelism::Rayon(0),
+            );
+        }
+    }
+    Some(Gradient::Stacked {
+        values: buffer,
+        steps,
+    })
 }
 
 /// The arithmetic of one AMSGrad step on a slice, as burn's Adam with amsgrad.
@@ -604,14 +702,22 @@ mod tests {
     }
 
     /// k fused sequential steps (a round: factored weight gradient, stacked bias gradients)
-    /// equal k separate AMSGrad steps of burn's Adam, one per episode, over two rounds; the
-    /// clipping norms of the factored form equal the dense gradients' norms.
+    /// equal k separate AMSGrad steps of burn's Adam, one per episode, over two rounds, with the
+    /// factored gradient formed row by row and multiplied out; the clipping norms of the
+    /// factored form equal the dense gradients' norms.
     #[test]
     fn twelve_fused_sequential_steps_equal_twelve_separate_amsgrad_steps() {
+        for dense_rows_per_step in [usize::MAX, 0] {
+            fused_steps_equal_separate_steps(dense_rows_per_step);
+        }
+    }
+
+    fn fused_steps_equal_separate_steps(dense_rows_per_step: usize) {
         let d = device();
         let start = LinearConfig::new(D_IN, D_OUT).init(&d);
         let mut rng = Rng::new(11);
         let (mut ours, mut reference) = (Amsgrad::savn(), burns());
+        ours.dense_rows_per_step = dense_rows_per_step;
         let (mut a, mut b) = (start.clone(), start.clone());
         for round_index in 0..2 {
             // Episodes of 1 to 4 rows and one with none; a larger scale in the second round, so

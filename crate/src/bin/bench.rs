@@ -44,11 +44,15 @@ struct Args {
     #[arg(long, default_value = "flex,ndarray")]
     backends: String,
     /// Model for the learning figures.
-    #[arg(long, default_value = "ours")]
-    model: String,
+    #[arg(long, default_value = "ours", value_parser = ModelKind::parse)]
+    model: ModelKind,
     /// Print only the pixel checksum of COUNT fixed poses at 128² (compared with the wasm build).
     #[arg(long, value_name = "COUNT")]
     checksum: Option<u32>,
+    /// Print only the optimiser figures (amsgrad_round_ms_*: W_ih's 12-step round, its gradient
+    /// formed row by row or multiplied out) and exit.
+    #[arg(long)]
+    optimizer: bool,
 }
 
 fn render_fps(worlds: &[Arc<World>], poses: &[(usize, Pose)], size: usize, seconds: f64) -> f64 {
@@ -89,6 +93,52 @@ fn gemm_gflops(m: usize, k: usize, n: usize, reps: usize, device: &Device) -> f6
         })
         .collect();
     2.0 * (m * k * n) as f64 / median(times) / 1e9
+}
+
+/// One AMSGrad round of 12 steps on a [d_in × d_out] weight whose gradient is factored with
+/// `rows` rows per step (ms, median of 3), formed row by row (`dense` false) or multiplied out.
+fn amsgrad_round_ms(d_in: usize, d_out: usize, rows: usize, dense: bool) -> f64 {
+    use spatial_nav::amsgrad::Gradient;
+    let device = Device::flex();
+    let mut rng = Rng::new(5);
+    let n = 12 * rows;
+    let mut random = |len: usize| -> Vec<f32> { (0..len).map(|_| rng.range(-1.0, 1.0)).collect() };
+    let grad = Gradient::Factored {
+        xt: random(d_in * n),
+        g: random(n * d_out),
+        offsets: (0..=12).map(|k| k * rows).collect(),
+        d_in,
+        d_out,
+        scale: vec![1e-3; 12],
+    };
+    let mut layer = burn::nn::LinearConfig::new(d_in, d_out)
+        .with_bias(false)
+        .init(&device);
+    let grads = [(layer.weight.id, grad)].into_iter().collect();
+    let mut optim = Amsgrad::savn();
+    optim.dense_rows_per_step = if dense { 0 } else { usize::MAX };
+    let times = (0..4)
+        .map(|_| {
+            let t = Instant::now();
+            layer = optim.step(1e-4, layer.clone(), &grads);
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .skip(1)
+        .collect();
+    median(times)
+}
+
+/// W_ih's round of 12 steps at a non-adaptive episode's rows per step and an adaptive one's.
+fn optimizer_figures(kind: ModelKind) -> Vec<(String, f64)> {
+    [(24, false), (24, true), (120, false), (120, true)]
+        .map(|(rows, dense)| {
+            let form = if dense { "dense" } else { "factored" };
+            (
+                format!("amsgrad_round_ms_{rows}_rows_{form}"),
+                amsgrad_round_ms(kind.lstm_input(), 2048, rows, dense),
+            )
+        })
+        .into()
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -336,6 +386,7 @@ fn learning_figures(
         2.0 * (m * kind.lstm_input() * 2048) as f64 / (gflops * 1e9) * 1e3
     };
     let lstm_products: Vec<(usize, f64)> = [1, 12, 72].map(|m| (m, lstm_ms(m))).into();
+    let rounds = optimizer_figures(kind);
     let ceiling = gemm_big * 1e9 / kind.lstm_training_flops_per_step();
     let p = |s: &str| format!("{s}_{backend}");
     let mut figures = vec![
@@ -355,6 +406,9 @@ fn learning_figures(
     for (m, ms) in lstm_products {
         figures.push((p(&format!("lstm_product_ms_m{m}")), ms));
     }
+    for (name, ms) in rounds {
+        figures.push((p(&name), ms));
+    }
     figures
 }
 
@@ -366,6 +420,12 @@ fn main() {
             "{}",
             render_checksum(&worlds, &checksum_poses(&worlds, count as usize), 128)
         );
+        return;
+    }
+    if args.optimizer {
+        for (name, ms) in optimizer_figures(args.model) {
+            println!("{name} {ms:.1}");
+        }
         return;
     }
     let ids = SceneId::all_in(Split::Test);
@@ -453,8 +513,7 @@ fn main() {
         .map(|(k, v)| (k.to_string(), v))
         .collect();
     for backend in args.backends.split(',').filter(|b| !b.is_empty()) {
-        let kind = ModelKind::parse(&args.model).unwrap_or_else(|e| panic!("{e}"));
-        for (name, value) in learning_figures(backend, kind, &worlds, &ids) {
+        for (name, value) in learning_figures(backend, args.model, &worlds, &ids) {
             eprintln!("{name} {value:.2}");
             figures.insert(name, value);
         }
