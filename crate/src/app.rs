@@ -10,7 +10,7 @@ use crate::episodes::{fixed_set, Episode, EpisodeSet};
 use crate::image::Image;
 use crate::live::{Driver, LiveRun, StepView};
 use crate::metrics::{Outcome, Report};
-use crate::model::{ModelKind, Policy, Recurrent};
+use crate::model::{ModelConfig, Policy, Recurrent};
 use crate::render::Frame;
 use crate::rng::Rng;
 use crate::rollout::{run_policy_episodes, FeatureCache};
@@ -186,7 +186,7 @@ impl App {
             "oracle" => Driver::Oracle(OracleAgent::default()),
             "human" => Driver::Human,
             name => {
-                if ModelKind::parse(name).is_err() {
+                if !ModelConfig::is_policy_name(name) {
                     return Err(format!(
                         "unknown agent '{name}' (expected one of: {})",
                         self.agents().join(", ")

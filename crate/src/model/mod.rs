@@ -149,6 +149,15 @@ impl ModelConfig {
             (Some(_), kind) => format!("{}-adaptive", kind.name()),
         }
     }
+
+    /// Whether `name` is what [`ModelConfig::name`] gives some policy.
+    pub fn is_policy_name(name: &str) -> bool {
+        let adaptive =
+            |kind: &str| kind != ModelKind::Baseline.name() && ModelKind::parse(kind).is_ok();
+        ModelKind::parse(name).is_ok()
+            || name == "savn"
+            || name.strip_suffix("-adaptive").is_some_and(adaptive)
+    }
 }
 
 /// SAVN's adaptation (docs/ADAPTIVE.md §2): after every `window` steps of an episode that is
@@ -619,6 +628,36 @@ mod tests {
 
     const DV: usize = 8;
     const DW: usize = 5;
+
+    /// Every policy's name is recognised as one, with and without adaptation, and the
+    /// adaptive baseline is SAVN; other names are not.
+    #[test]
+    fn policy_names_are_recognised() {
+        let mut names = Vec::new();
+        for kind in ModelKind::ALL {
+            let mut config = ModelConfig::new(kind, DV, DW);
+            names.push(config.name());
+            config.adaptation = Some(Adaptation::for_kind(kind));
+            names.push(config.name());
+        }
+        assert!(
+            names.contains(&"savn".to_string()) && names.contains(&"ours-adaptive".to_string())
+        );
+        for name in &names {
+            assert!(ModelConfig::is_policy_name(name), "{name}");
+        }
+        let unique: std::collections::HashSet<_> = names.iter().collect();
+        assert_eq!(unique.len(), names.len(), "two policies share a name");
+        for other in [
+            "robot",
+            "baseline-adaptive",
+            "savn-adaptive",
+            "-adaptive",
+            "random",
+        ] {
+            assert!(!ModelConfig::is_policy_name(other), "{other}");
+        }
+    }
 
     fn device() -> Device {
         Device::flex()
