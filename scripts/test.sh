@@ -66,12 +66,21 @@ step "page API under Node: native fixture, wasm test build, started in the backg
 scripts/wasm_tools.sh
 fixture=target/web-fixture
 mkdir -p "$fixture"
-cargo run --release --quiet --bin eval -- --agent model --weights web/weights/ours.json --split test \
-  --trace "$fixture/ours_test_trace.jsonl" --json "$fixture/ours_test.json" >/dev/null
+cargo build --release --quiet --bin eval
+# Both shipped trained agents' native runs, one per core: ours and ours-adaptive (which adapts).
+fixture_runs=()
+for agent in ours ours-adaptive; do
+  "${CARGO_TARGET_DIR:-target}"/release/eval --agent model --weights "web/weights/$agent.json" --split test \
+    --trace "$fixture/${agent}_test_trace.jsonl" --json "$fixture/${agent}_test.json" >/dev/null &
+  fixture_runs+=($!)
+done
+for run in "${fixture_runs[@]}"; do wait "$run" || fail "a native fixture run failed"; done
 # What `wasm-pack test --node` builds, with the features and one test target named (wasm-pack drops
 # both): the fixture is compiled in (include_str!). The binary then runs under
 # wasm-bindgen-test-runner directly, so that no cargo holds the target folder's lock meanwhile.
 node_test_wasm=$(SPATIAL_NAV_TRACE="$PWD/$fixture/ours_test_trace.jsonl" SPATIAL_NAV_REPORT="$PWD/$fixture/ours_test.json" \
+  SPATIAL_NAV_ADAPTIVE_TRACE="$PWD/$fixture/ours-adaptive_test_trace.jsonl" \
+  SPATIAL_NAV_ADAPTIVE_REPORT="$PWD/$fixture/ours-adaptive_test.json" \
   cargo test --release --target wasm32-unknown-unknown --no-default-features --features web --test web_node \
     --no-run --message-format=json |
   node -e 'let out = ""; process.stdin.on("data", d => out += d).on("end", () => {
@@ -137,12 +146,19 @@ mkdir -p "$smoke/adaptive-weights"
 cp web/weights/encoder.json web/weights/encoder.bpk "$smoke/adaptive-weights/"
 adaptive() { cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2 \
   --val-episodes 8 --out "$smoke/adaptive-weights" --run-dir "${run_dir:-$smoke/adaptive}" --update rounds --adapt "$@"; }
-adaptive --episodes 24
+# It starts from the trained non-adaptive smoke policy (--init) with a fresh learned loss.
+episodes_of() { node -e 'console.log(require(process.argv[1]).training_episodes)' "$PWD/$1"; }
+init_episodes=$(episodes_of "$smoke/weights/ours.json")
+started=$(adaptive --episodes 24 --init "$smoke/weights/ours.bpk" 2>&1)
+echo "$started" | grep -q "ours.bpk ($init_episodes episodes of training)" || fail "the adaptive run did not start from --init: $started"
 adaptive --episodes 36 --resume
 [ "$(wc -l < "$smoke/adaptive/log.jsonl")" -eq 3 ] || fail "the adaptive smoke log is not 3 lines"
-grep -q '"alpha": 0.01' "$smoke/adaptive-weights/ours.json" || fail "the adaptive export's manifest records no adaptation"
+grep -q '"alpha": 0.01' "$smoke/adaptive-weights/ours-adaptive.json" || fail "the adaptive export's manifest records no adaptation"
+exported=$(episodes_of "$smoke/adaptive-weights/ours-adaptive.json")
+[ "$exported" -eq $((init_episodes + 24)) ] || [ "$exported" -eq $((init_episodes + 36)) ] ||
+  fail "the adaptive export's $exported training episodes do not count the --init policy's $init_episodes"
 for flag in "" --no-adapt; do
-  cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/adaptive-weights/ours.json" --sample 8 \
+  cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/adaptive-weights/ours-adaptive.json" --sample 8 \
     ${flag:+"$flag"} >/dev/null || fail "eval of the adaptive smoke weights failed (${flag:-adapting})"
 done
 # A3C: two asynchronous workers of 2 episodes each; 24 episodes are 12 updates, validated every
@@ -191,6 +207,9 @@ expect_error "unknown meta-gradient 'second'" cargo run --release --quiet --bin 
 # A run folder that holds a checkpoint is not restarted over it, and a damaged checkpoint is
 # refused by name, not overwritten.
 run_dir="$smoke/rounds" expect_error "already holds a run's checkpoint" train --episodes 24
+# --init takes a policy of the run's model, and an adaptive one only for an adaptive run.
+expect_error "weights are for model 'ours', not 'baseline'" train --model baseline --episodes 12 --init "$smoke/weights/ours.bpk" --run-dir "$smoke/init-kind"
+expect_error "pass --adapt to train it on" train --episodes 12 --init "$smoke/adaptive-weights/ours-adaptive.bpk" --run-dir "$smoke/init-adaptive"
 # An adaptive run resumes only as one.
 run_dir="$smoke/adaptive" expect_error "pass --adapt to resume it" train --episodes 48 --resume
 # Adaptive A3C: two asynchronous workers of 2 adapting episodes each.

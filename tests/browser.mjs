@@ -5,7 +5,7 @@
 // Usage: node tests/browser.mjs [screenshot-dir]   (needs pkg/ built by scripts/build_web.sh)
 import { chromium } from 'playwright-core';
 import { spawn } from 'node:child_process';
-import { mkdtempSync, mkdirSync, rmSync } from 'node:fs';
+import { mkdtempSync, mkdirSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -66,8 +66,13 @@ async function playToEnd(page) {
 try {
   const { page, errors } = await openPage();
   const agents = await page.$$eval('#agent-a option', (os) => os.map((o) => o.value));
-  check(agents.includes('ours') && agents.includes('baseline'), `trained agents offered (${agents.join(', ')})`);
-  check(await page.$eval('#agent-a', (s) => s.value) === 'ours', 'the default agent is ours, the best-validated agent with attention');
+  check(['ours', 'ours-adaptive', 'baseline'].every((a) => agents.includes(a)), `trained agents offered (${agents.join(', ')})`);
+  // The default: the shipped policy with spatial attention (not the baseline) that validated best.
+  const shipped = JSON.parse(readFileSync(join(root, 'web', 'weights', 'index.json'), 'utf8')).policies
+    .map((name) => ({ name, m: JSON.parse(readFileSync(join(root, 'web', 'weights', `${name}.json`), 'utf8')) }));
+  const best = shipped.filter((w) => w.m.model.kind !== 'baseline')
+    .sort((p, q) => q.m.best_val_success - p.m.best_val_success)[0].name;
+  check(await page.$eval('#agent-a', (s) => s.value) === best, `the default agent is ${best}, the best-validated agent with attention`);
   // On load the default episode plays by itself, attention included; Start was disabled until then.
   await page.waitForFunction(() => window.spatialNav.panels[0].views.length > 3, null, { timeout: 60000 });
   const auto = await page.evaluate(() => window.spatialNav.panels[0].views);
@@ -109,6 +114,30 @@ try {
   check(b.every((v) => !v.maps), 'the baseline reports no attention (it has none)');
   await page.screenshot({ path: join(shots, 'side_by_side.png'), fullPage: true });
   await page.uncheck('#side-by-side');
+
+  // The adaptive agent: it adapts as it plays, and its attention shows with θ_k or with θ_0.
+  {
+    await page.selectOption('#agent-a', 'ours-adaptive');
+    await page.fill('#episode-index', process.env.ADAPTIVE_EPISODE || '76');
+    await playToEnd(page);
+    const d = await page.evaluate(() => window.spatialNav.panels[0].views);
+    const inner = d.filter((v) => v.adaptation?.inner_step).length;
+    check(d.slice(1).every((v) => v.adaptation) && inner > 0,
+      `ours-adaptive adapted as it played (${inner} inner steps in ${d.length - 1} steps)`);
+    check(d.slice(1).every((v) => !!v.maps_theta0 === (v.adaptation.inner_steps - v.adaptation.inner_step > 0)),
+      'each step after an inner step also reports θ_0\'s attention');
+    check(await page.isVisible('#panel-a .toggles.params'), 'the θ_k / θ_0 toggle shows for an adaptive agent');
+    const adapted = await page.textContent('#panel-a .range');
+    const pixels = () => page.$eval('#panel-a .view', (c) => c.toDataURL());
+    const adaptedPixels = await pixels();
+    await page.check('#panel-a .toggles.params input[value="theta0"]');
+    const base = await page.textContent('#panel-a .range');
+    check(adapted.endsWith('· θ_k') && base.endsWith('· θ_0') && adaptedPixels !== await pixels(),
+      `the toggle paints θ_0's attention instead of θ_k's ("${adapted}" / "${base}")`);
+    await page.screenshot({ path: join(shots, 'adaptive.png'), fullPage: true });
+    await page.check('#panel-a .toggles.params input[value="adapted"]');
+    await page.selectOption('#agent-a', 'ours');
+  }
 
   // Human play: keys move the agent.
   await page.selectOption('#agent-a', 'human');
@@ -157,7 +186,6 @@ try {
     const full = JSON.parse(await page.getAttribute('#eval-table', 'data-report'));
     console.log(`full in-browser test evaluation: ${((Date.now() - t) / 1000).toFixed(1)} s, ${full.episodes} episodes, SPL ${full.overall.spl}, Success ${full.overall.success}; worker wasm memory ${(Number(await page.getAttribute('#eval-table', 'data-memory')) / 2 ** 20).toFixed(1)} MiB`);
     if (process.env.NATIVE_FULL_REPORT) {
-      const { readFileSync } = await import('node:fs');
       const native = JSON.parse(readFileSync(process.env.NATIVE_FULL_REPORT, 'utf8'));
       check(JSON.stringify(native.overall) === JSON.stringify(full.overall) && JSON.stringify(native.by_room) === JSON.stringify(full.by_room),
         'the in-browser 1000-episode table equals the native eval JSON');

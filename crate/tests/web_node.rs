@@ -1,9 +1,10 @@
 //! The wasm build under Node (`wasm-pack test --node crate -- --features web`, run by
-//! scripts/test.sh): the page's API plays the first 50 fixed test episodes with the shipped
-//! weights and must choose the native evaluator's action at every step (the native side writes
-//! the fixture, `eval --trace`, and SPATIAL_NAV_TRACE names it at compile time); the page's
-//! evaluator gives the native report on all 1000 (SPATIAL_NAV_REPORT); bad bytes, ids and
-//! actions come back as errors.
+//! scripts/test.sh): the page's API plays the first 50 fixed test episodes with each shipped
+//! trained agent (ours, and ours-adaptive, which adapts as it plays) and must choose the native
+//! evaluator's action at every step (the native side writes the fixtures, `eval --trace`, and
+//! SPATIAL_NAV_TRACE / SPATIAL_NAV_ADAPTIVE_TRACE name them at compile time); the page's
+//! evaluator gives the native report on all 1000 (SPATIAL_NAV_REPORT /
+//! SPATIAL_NAV_ADAPTIVE_REPORT); bad bytes, ids and actions come back as errors.
 #![cfg(all(target_arch = "wasm32", feature = "web"))]
 
 use spatial_nav::app::App;
@@ -13,25 +14,52 @@ const ENCODER_JSON: &str = include_str!("../../web/weights/encoder.json");
 const ENCODER_BPK: &[u8] = include_bytes!("../../web/weights/encoder.bpk");
 const OURS_JSON: &str = include_str!("../../web/weights/ours.json");
 const OURS_BPK: &[u8] = include_bytes!("../../web/weights/ours.bpk");
-const NATIVE_TRACE: &str = include_str!(env!("SPATIAL_NAV_TRACE"));
-/// The native `eval --json` report of the same run.
-const NATIVE_REPORT: &str = include_str!(env!("SPATIAL_NAV_REPORT"));
 
-fn loaded() -> App {
+/// A shipped policy with the native evaluator's trace and report of its 1000 test episodes.
+struct Shipped {
+    name: &'static str,
+    json: &'static str,
+    bpk: &'static [u8],
+    trace: &'static str,
+    /// The native `eval --json` report of the same run.
+    report: &'static str,
+}
+
+const OURS: Shipped = Shipped {
+    name: "ours",
+    json: OURS_JSON,
+    bpk: OURS_BPK,
+    trace: include_str!(env!("SPATIAL_NAV_TRACE")),
+    report: include_str!(env!("SPATIAL_NAV_REPORT")),
+};
+
+const OURS_ADAPTIVE: Shipped = Shipped {
+    name: "ours-adaptive",
+    json: include_str!("../../web/weights/ours-adaptive.json"),
+    bpk: include_bytes!("../../web/weights/ours-adaptive.bpk"),
+    trace: include_str!(env!("SPATIAL_NAV_ADAPTIVE_TRACE")),
+    report: include_str!(env!("SPATIAL_NAV_ADAPTIVE_REPORT")),
+};
+
+fn loaded(policy: &Shipped) -> App {
     console_error_panic_hook::set_once();
     let mut app = App::new();
     app.load_encoder(ENCODER_JSON, ENCODER_BPK)
         .expect("encoder loads");
-    app.load_policy(OURS_JSON, OURS_BPK).expect("policy loads");
+    let info = app
+        .load_policy(policy.json, policy.bpk)
+        .expect("policy loads");
+    assert_eq!(info.name, policy.name);
     app
 }
 
-#[wasm_bindgen_test]
-fn wasm_chooses_the_native_actions_on_50_test_episodes() {
-    let mut app = loaded();
+/// The page's live runs choose the native evaluator's action at every step of the first 50
+/// test episodes (an adaptive policy adapting as it plays, as the evaluator does).
+fn chooses_the_native_actions_on_50_test_episodes(policy: &Shipped) {
+    let mut app = loaded(policy);
     let mut compared_steps = 0;
     let mut episodes = 0;
-    for line in NATIVE_TRACE.lines().take(50) {
+    for line in policy.trace.lines().take(50) {
         let native: serde_json::Value = serde_json::from_str(line).expect("trace line is JSON");
         let index = native["episode"].as_u64().unwrap() as usize;
         let want: Vec<String> = native["actions"]
@@ -40,7 +68,7 @@ fn wasm_chooses_the_native_actions_on_50_test_episodes() {
             .iter()
             .map(|a| a.as_str().unwrap().to_string())
             .collect();
-        let run = app.start_fixed("ours", "test", index).unwrap();
+        let run = app.start_fixed(policy.name, "test", index).unwrap();
         let mut got = Vec::new();
         loop {
             let v = app.step(run, None).unwrap();
@@ -49,18 +77,63 @@ fn wasm_chooses_the_native_actions_on_50_test_episodes() {
                 assert_eq!(
                     v.success,
                     native["success"].as_bool().unwrap(),
-                    "episode {index}"
+                    "{} episode {index}",
+                    policy.name
                 );
                 break;
             }
         }
-        assert_eq!(got, want, "episode {index}: wasm and native actions differ");
+        assert_eq!(
+            got, want,
+            "{} episode {index}: wasm and native actions differ",
+            policy.name
+        );
         compared_steps += got.len();
         episodes += 1;
         app.close(run);
     }
     assert_eq!(episodes, 50, "the native trace has fewer than 50 episodes");
     assert!(compared_steps >= 50);
+}
+
+/// The page's evaluator gives the native `eval --json` report, to the last digit.
+fn reproduces_the_native_report_on_1000_test_episodes(policy: &Shipped) {
+    let mut app = loaded(policy);
+    let mut calls = 0;
+    let report = app
+        .evaluate(policy.name, "test", None, |done, total| {
+            calls += 1;
+            assert!(done <= total && total == 1000);
+        })
+        .unwrap();
+    assert!(calls >= 40, "progress was reported {calls} times");
+    // Compared as the JSON text `eval --json` writes (parsing would round the last digit).
+    let text = serde_json::to_string_pretty(&report).unwrap() + "\n";
+    assert_eq!(
+        text, policy.report,
+        "{}: wasm and native reports differ",
+        policy.name
+    );
+}
+
+#[wasm_bindgen_test]
+fn wasm_chooses_the_native_actions_on_50_test_episodes() {
+    chooses_the_native_actions_on_50_test_episodes(&OURS);
+}
+
+#[wasm_bindgen_test]
+fn adaptive_wasm_chooses_the_native_actions_on_50_test_episodes() {
+    chooses_the_native_actions_on_50_test_episodes(&OURS_ADAPTIVE);
+}
+
+#[wasm_bindgen_test]
+fn the_wasm_evaluator_reproduces_the_native_report_on_1000_test_episodes() {
+    reproduces_the_native_report_on_1000_test_episodes(&OURS);
+}
+
+#[wasm_bindgen_test]
+fn the_adaptive_wasm_evaluator_reproduces_the_native_report_on_1000_test_episodes() {
+    reproduces_the_native_report_on_1000_test_episodes(&OURS_ADAPTIVE);
 }
 
 #[wasm_bindgen_test]
@@ -121,20 +194,4 @@ fn bad_inputs_are_errors_not_panics() {
     let v = app.step(human, Some("RotateLeft")).unwrap();
     assert_eq!(v.step, 1);
     assert_eq!(app.frame(human, 64).unwrap().rgb.len(), 64 * 64 * 3);
-}
-
-#[wasm_bindgen_test]
-fn the_wasm_evaluator_reproduces_the_native_report_on_1000_test_episodes() {
-    let mut app = loaded();
-    let mut calls = 0;
-    let report = app
-        .evaluate("ours", "test", None, |done, total| {
-            calls += 1;
-            assert!(done <= total && total == 1000);
-        })
-        .unwrap();
-    assert!(calls >= 40, "progress was reported {calls} times");
-    // Compared as the JSON text `eval --json` writes (parsing would round the last digit).
-    let text = serde_json::to_string_pretty(&report).unwrap() + "\n";
-    assert_eq!(text, NATIVE_REPORT, "wasm and native reports differ");
 }
