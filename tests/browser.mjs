@@ -118,7 +118,7 @@ try {
   // The adaptive agent: it adapts as it plays, and its attention shows with θ_k or with θ_0.
   {
     await page.selectOption('#agent-a', 'ours-adaptive');
-    await page.fill('#episode-index', process.env.ADAPTIVE_EPISODE || '76');
+    await page.fill('#episode-index', process.env.ADAPTIVE_EPISODE || '156');
     await playToEnd(page);
     const d = await page.evaluate(() => window.spatialNav.panels[0].views);
     const inner = d.filter((v) => v.adaptation?.inner_step).length;
@@ -130,11 +130,12 @@ try {
     const adapted = await page.textContent('#panel-a .range');
     const pixels = () => page.$eval('#panel-a .view', (c) => c.toDataURL());
     const adaptedPixels = await pixels();
+    await page.screenshot({ path: join(shots, 'adaptive.png'), fullPage: true });
     await page.check('#panel-a .toggles.params input[value="theta0"]');
     const base = await page.textContent('#panel-a .range');
     check(adapted.endsWith('· θ_k') && base.endsWith('· θ_0') && adaptedPixels !== await pixels(),
       `the toggle paints θ_0's attention instead of θ_k's ("${adapted}" / "${base}")`);
-    await page.screenshot({ path: join(shots, 'adaptive.png'), fullPage: true });
+    await page.screenshot({ path: join(shots, 'adaptive_theta0.png'), fullPage: true });
     await page.check('#panel-a .toggles.params input[value="adapted"]');
     await page.selectOption('#agent-a', 'ours');
   }
