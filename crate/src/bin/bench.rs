@@ -243,9 +243,9 @@ fn learning_figures(
         }
         steps as f64 / t.elapsed().as_secs_f64()
     };
-    // Evaluation with and without test-time adaptation: the shipped encoder and ours (θ_0)
-    // with a fresh learned loss at ours' α, on the first 100 test episodes in batches of 25,
-    // features cached beforehand.
+    // Evaluation with and without test-time adaptation: the shipped encoder and ours-adaptive
+    // (adapting, and at its θ_0), on the first 100 test episodes in batches of 25, features
+    // cached beforehand.
     let eval_ms = {
         use spatial_nav::artifacts::{load_encoder, load_policy, Manifest};
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
@@ -260,10 +260,9 @@ fn learning_figures(
             (m, b)
         };
         let (em, eb) = read("encoder");
-        let (pm, pb) = read("ours");
-        let adaptive = load_policy(&pm, &pb, None, words.id(), &device)
-            .unwrap_or_else(|e| panic!("{e}"))
-            .with_adaptation(spatial_nav::model::Adaptation::for_kind(ModelKind::Ours), 1);
+        let (pm, pb) = read("ours-adaptive");
+        let adaptive =
+            load_policy(&pm, &pb, None, words.id(), &device).unwrap_or_else(|e| panic!("{e}"));
         let set = fixed_set(Split::Test).unwrap_or_else(|e| panic!("{e}"));
         let episodes: Vec<_> = set.episodes.iter().take(100).cloned().collect();
         let worlds: std::collections::HashMap<SceneId, Arc<World>> = episodes
