@@ -19,8 +19,14 @@ step() {
 # before the last of an `a && b` list, or a failing `! cmd`, would not stop it: every check is one
 # command per line, or ends in `|| fail`.
 fail() { echo "FAIL: $*" >&2; exit 1; }
-# Jobs started in the background (the browser's install, the browser test) end with the script.
-trap 'jobs -p | xargs -r kill 2>/dev/null || true' EXIT
+# Jobs started in the background (the browser's install, the wasm test under Node) end with the
+# script, with their children (the test runner's node would outlive it).
+stop_background() {
+  local job
+  for job in $(jobs -p); do pkill -P "$job" 2>/dev/null; kill "$job" 2>/dev/null; done
+  true
+}
+trap stop_background EXIT
 
 step "toolchain"
 if command -v rustup >/dev/null 2>&1; then
@@ -149,8 +155,8 @@ adaptive() { cargo run --release --quiet --bin train -- --stage policy --scenes-
 # It starts from the trained non-adaptive smoke policy (--init) with a fresh learned loss.
 episodes_of() { node -e 'console.log(require(process.argv[1]).training_episodes)' "$PWD/$1"; }
 init_episodes=$(episodes_of "$smoke/weights/ours.json")
-started=$(adaptive --episodes 24 --init "$smoke/weights/ours.bpk" 2>&1)
-echo "$started" | grep -q "ours.bpk ($init_episodes episodes of training)" || fail "the adaptive run did not start from --init: $started"
+init_run=$(adaptive --episodes 24 --init "$smoke/weights/ours.bpk" 2>&1)
+echo "$init_run" | grep -q "ours.bpk ($init_episodes episodes of training)" || fail "the adaptive run did not start from --init: $init_run"
 adaptive --episodes 36 --resume
 [ "$(wc -l < "$smoke/adaptive/log.jsonl")" -eq 3 ] || fail "the adaptive smoke log is not 3 lines"
 grep -q '"alpha": 0.01' "$smoke/adaptive-weights/ours-adaptive.json" || fail "the adaptive export's manifest records no adaptation"
@@ -208,8 +214,10 @@ expect_error "unknown meta-gradient 'second'" cargo run --release --quiet --bin 
 # refused by name, not overwritten.
 run_dir="$smoke/rounds" expect_error "already holds a run's checkpoint" train --episodes 24
 # --init takes a policy of the run's model, and an adaptive one only for an adaptive run.
-expect_error "weights are for model 'ours', not 'baseline'" train --model baseline --episodes 12 --init "$smoke/weights/ours.bpk" --run-dir "$smoke/init-kind"
-expect_error "pass --adapt to train it on" train --episodes 12 --init "$smoke/adaptive-weights/ours-adaptive.bpk" --run-dir "$smoke/init-adaptive"
+run_dir="$smoke/init-kind" expect_error "weights are for model 'ours', not 'baseline'" \
+  train --model baseline --episodes 12 --init "$smoke/weights/ours.bpk"
+run_dir="$smoke/init-adaptive" expect_error "pass --adapt to train it on" \
+  train --episodes 12 --init "$smoke/adaptive-weights/ours-adaptive.bpk"
 # An adaptive run resumes only as one.
 run_dir="$smoke/adaptive" expect_error "pass --adapt to resume it" train --episodes 48 --resume
 # Adaptive A3C: two asynchronous workers of 2 adapting episodes each.
