@@ -57,10 +57,10 @@ impl Clone for Scratch {
 
 /// Rows per step from which multiplying a factored gradient out pays: forming each parameter
 /// row from the factors streams all of G once per row, which a blocked product does once.
-/// Measured by `bench --optimizer` (ours' W_ih, 12 steps; 2026-12-17, two trainings sharing
-/// the 2 cores): row by row 363 ms at 24 rows per step (a non-adaptive episode) against 410
-/// multiplied out; 1,286 against 580 at 120 (an adaptive episode's meta-gradient, whose
-/// replays at θ_k ± εv, ± 2εv add 4 rows per step of each adapted window).
+/// Measured by `bench --optimizer` (ours' W_ih, 12 steps; 2026-12-17, nothing else running):
+/// row by row 151 ms at 24 rows per step (a non-adaptive episode) against 176 multiplied out;
+/// 672 against 240 at 120 (an adaptive episode's meta-gradient, whose replays at θ_k ± εv,
+/// ± 2εv add 4 rows per step of each adapted window).
 pub const DENSE_ROWS_PER_STEP: usize = 32;
 
 /// The header of a saved state.
@@ -137,7 +137,7 @@ impl Amsgrad {
         let Moments { m1, m2, max2, .. } = state;
         let avx2 = has_avx2();
         let scratch = &mut self.scratch.0;
-        let dense = multiplied_out(grad, self.dense_rows_per_step, std::mem::take(scratch));
+        let dense = multiplied_out(grad, self.dense_rows_per_step, scratch);
         match dense.as_ref().unwrap_or(grad) {
             Gradient::Stacked { values, steps } => {
                 assert_eq!(values.len(), steps * len, "gradient of another size");
@@ -297,8 +297,9 @@ impl Amsgrad {
 
 /// A factored gradient with at least `min_rows` rows per step, as dense stacked per-step
 /// gradients (step k: scale_k · X_kᵀ·G_k, one blocked matrix product each) written into
-/// `buffer` (its allocation reused across rounds); `None` for any other gradient.
-fn multiplied_out(grad: &Gradient, min_rows: usize, mut buffer: Vec<f32>) -> Option<Gradient> {
+/// `buffer`'s allocation (taken, to be put back after the steps); `None`, leaving `buffer` as it
+/// is, for any other gradient.
+fn multiplied_out(grad: &Gradient, min_rows: usize, buffer: &mut Vec<f32>) -> Option<Gradient> {
     let Gradient::Factored {
         xt,
         g,
@@ -316,6 +317,7 @@ fn multiplied_out(grad: &Gradient, min_rows: usize, mut buffer: Vec<f32>) -> Opt
     }
     let (d_in, d_out) = (*d_in, *d_out);
     let len = d_in * d_out;
+    let mut buffer = std::mem::take(buffer);
     buffer.clear();
     buffer.resize(steps * len, 0.0);
     for ((w, dst), &scale) in offsets.windows(2).zip(buffer.chunks_mut(len)).zip(scale) {
