@@ -150,13 +150,20 @@ impl ModelConfig {
         }
     }
 
-    /// Whether `name` is what [`ModelConfig::name`] gives some policy.
+    /// Whether `name` is what [`ModelConfig::name`] gives some policy, adaptive or not.
     pub fn is_policy_name(name: &str) -> bool {
-        let adaptive =
-            |kind: &str| kind != ModelKind::Baseline.name() && ModelKind::parse(kind).is_ok();
-        ModelKind::parse(name).is_ok()
-            || name == "savn"
-            || name.strip_suffix("-adaptive").is_some_and(adaptive)
+        ModelKind::ALL.into_iter().any(|kind| {
+            [None, Some(Adaptation::for_kind(kind))]
+                .into_iter()
+                .any(|adaptation| {
+                    ModelConfig {
+                        adaptation,
+                        ..ModelConfig::new(kind, 0, 0)
+                    }
+                    .name()
+                        == name
+                })
+        })
     }
 }
 
