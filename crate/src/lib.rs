@@ -1,31 +1,32 @@
 //! spatial-nav: *Visual Navigation with Spatial Attention* (Mayo, Hazan, Tal, CVPR 2021) in Rust.
 //!
-//! The simulator half (catalog, scene, generate, render, rules, world, episodes, env, metrics,
-//! agents, topdown, image) uses no threads, files or clocks, so it runs unchanged in wasm.
-//! See ARCHITECTURE.md for the module map.
+//! The folders are the layers (ARCHITECTURE.md): [`sim`] the simulator (no burn, no threads, no
+//! files, no clocks, so it runs unchanged in wasm), [`learn`] the encoder, the policies and their
+//! training (burn), [`page`] what the browser page calls and [`draw`] pictures, plots and tables.
+//! Every module is also re-exported at the crate root (`spatial_nav::scene` is
+//! `spatial_nav::sim::scene`): the paths the binaries, tests, examples and users call.
 
-pub mod agents;
+pub mod draw;
+pub mod learn;
+pub mod page;
+pub mod sim;
+
+pub use draw::{figures, image, plot, results, topdown};
+#[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
+pub use learn::{a2c, amsgrad, checkpoint, meta};
 #[cfg(feature = "learn")]
-pub mod app;
-pub mod catalog;
-pub mod checksum;
-pub mod env;
-pub mod episodes;
-pub mod figures;
-pub mod generate;
-pub mod image;
-pub mod metrics;
-pub mod render;
-pub mod results;
-pub mod rng;
-pub mod rules;
-pub mod scene;
-pub mod topdown;
+pub use learn::{adapt, artifacts, encoder, model, probe, rollout, tape};
+pub use learn::{returns, words};
 #[cfg(target_arch = "wasm32")]
-pub mod wasm_abi;
+pub use page::wasm_abi;
 #[cfg(all(feature = "web", target_arch = "wasm32"))]
-pub mod web;
-pub mod world;
+pub use page::web;
+#[cfg(feature = "learn")]
+pub use page::{app, live};
+pub use sim::{
+    agents, catalog, checksum, env, episodes, generate, metrics, observe, render, rng, rules,
+    scene, world,
+};
 
 /// Worlds shared by tests: built once per process, in parallel.
 #[cfg(test)]
@@ -51,31 +52,153 @@ pub(crate) mod testutil {
         })
     }
 }
-#[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
-pub mod a2c;
-#[cfg(feature = "learn")]
-pub mod adapt;
-#[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
-pub mod amsgrad;
-#[cfg(feature = "learn")]
-pub mod artifacts;
-#[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
-pub mod checkpoint;
-#[cfg(feature = "learn")]
-pub mod encoder;
-#[cfg(feature = "learn")]
-pub mod live;
-#[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
-pub mod meta;
-#[cfg(feature = "learn")]
-pub mod model;
-pub mod observe;
-pub mod plot;
-#[cfg(feature = "learn")]
-pub mod probe;
-pub mod returns;
-#[cfg(feature = "learn")]
-pub mod rollout;
-#[cfg(feature = "learn")]
-pub mod tape;
-pub mod words;
+
+/// The layers' rules (ARCHITECTURE.md), checked over the sources, test code left out: the
+/// simulator uses no burn, threads, files or clocks and imports no other layer; the drawings
+/// use no burn and import neither learning nor the page; learning does not import the page or
+/// the drawings.
+#[cfg(all(test, not(target_arch = "wasm32")))]
+mod layers {
+    use std::path::{Path, PathBuf};
+
+    const LEARN: &[&str] = &[
+        "learn",
+        "returns",
+        "words",
+        "adapt",
+        "artifacts",
+        "encoder",
+        "model",
+        "probe",
+        "rollout",
+        "tape",
+        "a2c",
+        "amsgrad",
+        "checkpoint",
+        "meta",
+    ];
+    const PAGE: &[&str] = &["page", "app", "live", "wasm_abi", "web"];
+    const DRAW: &[&str] = &["draw", "figures", "image", "plot", "results", "topdown"];
+    /// What the simulator must not name: burn, threads, files and clocks.
+    const SIM_FORBIDDEN: &[&str] = &[
+        "burn::",
+        "burn_",
+        "rayon",
+        "std::thread",
+        "std::fs",
+        "std::time",
+        "Instant",
+    ];
+
+    fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                rust_files(&path, out);
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                out.push(path);
+            }
+        }
+    }
+
+    /// A file's code without comments and without `#[cfg(test)]` items (rustfmt closes an item
+    /// with a `}` at the attribute's own indentation).
+    fn code_outside_tests(text: &str) -> Vec<(usize, String)> {
+        let mut kept = Vec::new();
+        let mut skipping: Option<String> = None;
+        for (i, line) in text.lines().enumerate() {
+            let indent: String = line.chars().take_while(|c| *c == ' ').collect();
+            if let Some(close) = &skipping {
+                if line == format!("{close}}}") {
+                    skipping = None;
+                }
+                continue;
+            }
+            if line.trim() == "#[cfg(test)]" {
+                skipping = Some(indent);
+                continue;
+            }
+            let code = line.split("//").next().unwrap_or("");
+            if !code.trim().is_empty() {
+                kept.push((i + 1, code.to_string()));
+            }
+        }
+        kept
+    }
+
+    fn names_module(code: &str, module: &str) -> bool {
+        let needle = format!("crate::{module}");
+        code.match_indices(&needle).any(|(at, _)| {
+            !code[at + needle.len()..]
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_alphanumeric() || c == '_')
+        })
+    }
+
+    /// Every `(file:line, what)` in `layer` that names one of `forbidden`'s modules or words.
+    fn violations(layer: &str, modules: &[&[&str]], words: &[&str]) -> Vec<String> {
+        let mut files = Vec::new();
+        rust_files(
+            &Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("src")
+                .join(layer),
+            &mut files,
+        );
+        assert!(!files.is_empty(), "no sources under src/{layer}");
+        let mut found = Vec::new();
+        for file in files {
+            let text = std::fs::read_to_string(&file).unwrap();
+            for (line, code) in code_outside_tests(&text) {
+                let at = format!("{}:{line}", file.display());
+                for m in modules.iter().flat_map(|m| m.iter()) {
+                    if names_module(&code, m) {
+                        found.push(format!("{at} imports crate::{m}"));
+                    }
+                }
+                for w in words.iter().filter(|w| code.contains(**w)) {
+                    found.push(format!("{at} uses {w}"));
+                }
+            }
+        }
+        found
+    }
+
+    #[test]
+    fn sim_uses_no_burn_threads_files_or_clocks() {
+        let found = violations("sim", &[LEARN, PAGE, DRAW], SIM_FORBIDDEN);
+        assert!(found.is_empty(), "{}", found.join("\n"));
+    }
+
+    #[test]
+    fn draw_uses_no_burn_and_imports_neither_learning_nor_the_page() {
+        let found = violations("draw", &[LEARN, PAGE], &["burn::", "burn_"]);
+        assert!(found.is_empty(), "{}", found.join("\n"));
+    }
+
+    #[test]
+    fn learn_imports_neither_the_page_nor_the_drawings() {
+        let found = violations("learn", &[PAGE, DRAW], &[]);
+        assert!(found.is_empty(), "{}", found.join("\n"));
+    }
+
+    #[test]
+    fn the_checks_find_what_they_look_for() {
+        let code = code_outside_tests(
+            "use crate::model::Policy; // crate::page\nuse burn::tensor::Tensor;\n#[cfg(test)]\nmod tests {\n    use crate::app;\n}\nuse crate::models;\n",
+        );
+        let lines: Vec<&str> = code.iter().map(|(_, c)| c.as_str()).collect();
+        assert_eq!(lines.len(), 3, "{lines:?}");
+        assert!(names_module(lines[0], "model"));
+        assert!(!names_module(lines[0], "page"), "comments are left out");
+        assert!(lines[1].contains("burn::"));
+        assert!(
+            !names_module(lines[2], "model"),
+            "crate::models is another module"
+        );
+        assert!(
+            !lines.iter().any(|l| names_module(l, "app")),
+            "test modules are left out"
+        );
+    }
+}

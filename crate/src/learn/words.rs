@@ -33,7 +33,7 @@ impl WordVectors {
     pub fn builtin() -> WordVectors {
         // The table is checked in and validated by the tests below, so failure here is a
         // build defect, not bad user input.
-        Self::from_json(include_str!("../data/word_vectors_minilm.json"))
+        Self::from_json(include_str!("../../data/word_vectors_minilm.json"))
             .expect("built-in word vector table is invalid")
     }
 

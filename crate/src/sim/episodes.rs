@@ -265,8 +265,8 @@ pub fn generate_set(split: Split, worlds: &[std::sync::Arc<World>]) -> EpisodeSe
 }
 
 /// The committed sets, compiled in so the browser has them too.
-pub const VAL_JSON: &str = include_str!("../data/episodes_val.json");
-pub const TEST_JSON: &str = include_str!("../data/episodes_test.json");
+pub const VAL_JSON: &str = include_str!("../../data/episodes_val.json");
+pub const TEST_JSON: &str = include_str!("../../data/episodes_test.json");
 
 /// The committed fixed set of `split` (val or test).
 pub fn fixed_set(split: Split) -> Result<EpisodeSet, String> {

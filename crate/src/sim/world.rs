@@ -395,7 +395,7 @@ mod tests {
             .collect();
         assert_eq!(ids.len(), 120);
         let committed: std::collections::BTreeMap<String, String> =
-            serde_json::from_str(include_str!("../data/scene_fingerprints.json")).unwrap();
+            serde_json::from_str(include_str!("../../data/scene_fingerprints.json")).unwrap();
         let results: Vec<(SceneId, u64, bool)> = ids
             .par_iter()
             .map(|&id| {
