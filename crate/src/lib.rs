@@ -2,10 +2,13 @@
 //!
 //! The folders are the layers (ARCHITECTURE.md): [`sim`] the simulator (no burn, no threads, no
 //! files, no clocks, so it runs unchanged in wasm), [`learn`] the encoder, the policies and their
-//! training (burn), [`page`] what the browser page calls and [`draw`] pictures, plots and tables.
+//! training (burn), [`page`] what the browser page calls, [`draw`] pictures, plots and tables,
+//! and `cli` what the binaries share.
 //! Every module is also re-exported at the crate root (`spatial_nav::scene` is
 //! `spatial_nav::sim::scene`): the paths the binaries, tests, examples and users call.
 
+#[cfg(all(feature = "cli", not(target_arch = "wasm32")))]
+pub mod cli;
 pub mod draw;
 pub mod learn;
 pub mod page;

@@ -1,10 +1,12 @@
 //! The native evaluator: scores an agent on the fixed validation or test episodes (or a given or
-//! freshly sampled set) and prints the paper's table.
+//! freshly sampled set) and prints the paper's table; its other subcommands probe the encoder,
+//! print the tables of a reproduced grid, chart training logs, draw a scene and regenerate the
+//! committed data. The older spelling of each (`eval --tables DIR`, ...) still works.
 
-use clap::Parser;
-use indicatif::{ProgressBar, ProgressStyle};
+use clap::{Parser, Subcommand};
 use rayon::prelude::*;
 use spatial_nav::agents::{episode_seed, run_episode, Agent, OracleAgent, RandomAgent};
+use spatial_nav::cli::{build_worlds, progress_bar};
 use spatial_nav::episodes::{fixed_set, generate_set, scene_episodes, Episode, EpisodeSet};
 use spatial_nav::metrics::{FailureModes, Outcome, Report};
 use spatial_nav::results::{tables_markdown, RunResult};
@@ -18,8 +20,39 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 #[derive(Parser, Debug)]
-#[command(about = "Evaluate an agent on spatial-nav's episodes and print Success/SPL (SPEC §3)")]
-struct Args {
+#[command(
+    about = "Evaluate an agent on spatial-nav's episodes and print Success/SPL (docs/SPEC.md §3)",
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Without a subcommand: `eval episodes`'s flags, or one of the older mode flags.
+    #[command(flatten)]
+    flags: Flags,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Score an agent on episodes and print the paper's table (what `eval` does without a
+    /// subcommand).
+    Episodes(EpisodeArgs),
+    /// Score a frozen encoder on the validation scenes: target-visibility ROC AUC (mean and per
+    /// target) and depth MAE.
+    ProbeEncoder(ProbeArgs),
+    /// Print the paper's Tables 1 and 2 (Markdown) from a scripts/reproduce.sh folder.
+    Tables(TablesArgs),
+    /// Draw training runs' validation Success against training minutes (PNG).
+    MinutesChart(MinutesArgs),
+    /// Draw a scene's top-down map and a strip of egocentric frames (PNG).
+    RenderScene(RenderArgs),
+    /// Regenerate the committed data (validation and test episodes, scene fingerprints); run
+    /// after a GENERATOR_VERSION bump.
+    WriteData(WriteDataArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct EpisodeArgs {
     /// Agent to evaluate: random (uniform over the 6 actions), oracle (shortest path, then
     /// Done) or model (a trained policy, with --weights).
     #[arg(long, default_value = "random")]
@@ -31,7 +64,7 @@ struct Args {
     /// Expected model kind of --weights (refused if the weights are another model).
     #[arg(long)]
     model: Option<String>,
-    /// Compute backend for --agent model: flex or ndarray.
+    /// Compute backend for --agent model (and --probe-encoder): flex or ndarray.
     #[arg(long, default_value = "flex")]
     backend: String,
     /// Episodes run in lockstep through the policy (--agent model).
@@ -53,83 +86,173 @@ struct Args {
     /// Seed for --sample and for the random agent's action streams.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Write the report as JSON to this path.
+    /// Write the report as JSON to this path (with --probe-encoder: the probe's figures).
     #[arg(long, value_name = "PATH")]
     json: Option<PathBuf>,
     /// Write one JSON line per episode (episode, actions, P, L, success) to this path.
     #[arg(long, value_name = "PATH")]
     trace: Option<PathBuf>,
-    /// Render the top-down map and a strip of egocentric frames of ROOM:INDEX (e.g. kitchen:26).
+}
+
+#[derive(clap::Args, Debug)]
+struct ProbeArgs {
+    /// The encoder's manifest, ENCODER.json, with its .bpk beside it.
+    #[arg(value_name = "ENCODER.json")]
+    encoder: PathBuf,
+    /// Score every N-th state of each validation scene.
+    #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u32).range(1..))]
+    stride: u32,
+    /// Also write `{"target_visibility_auc", "per_target", "depth_mae_m", "frames"}` here.
+    #[arg(long, value_name = "PATH")]
+    json: Option<PathBuf>,
+    /// Compute backend: flex or ndarray.
+    #[arg(long, default_value = "flex")]
+    backend: String,
+}
+
+#[derive(clap::Args, Debug)]
+struct TablesArgs {
+    /// The folder scripts/reproduce.sh wrote: random.json, oracle.json,
+    /// <system>-s<seed>/test.json.
+    #[arg(value_name = "DIR")]
+    dir: PathBuf,
+    /// Also draw every run's validation Success against training episodes (from
+    /// <system>-s<seed>/run/log.jsonl) into this SVG.
+    #[arg(long, value_name = "SVG")]
+    curves: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+struct MinutesArgs {
+    /// The PNG to write.
+    #[arg(value_name = "PNG")]
+    out: PathBuf,
+    /// A run's training log as LABEL=PATH/log.jsonl (repeat per run).
+    #[arg(long, value_name = "LABEL=LOG", required = true)]
+    log: Vec<String>,
+    /// The chart's title.
+    #[arg(long, default_value = MINUTES_TITLE)]
+    title: String,
+}
+
+#[derive(clap::Args, Debug)]
+struct RenderArgs {
+    /// The scene, ROOM:INDEX (e.g. kitchen:26).
+    #[arg(value_name = "ROOM:INDEX")]
+    scene: String,
+    /// The PNG to write.
+    #[arg(long, value_name = "PNG", default_value = "scene.png")]
+    out: PathBuf,
+}
+
+#[derive(clap::Args, Debug)]
+struct WriteDataArgs {
+    /// The folder to write episodes_val.json, episodes_test.json and scene_fingerprints.json to.
+    #[arg(value_name = "DIR")]
+    dir: PathBuf,
+}
+
+const MINUTES_TITLE: &str = "Validation Success against training minutes";
+
+/// The flags of `eval` without a subcommand: `eval episodes`'s, and the older spelling of the
+/// other subcommands (`--tables DIR` is `tables DIR`), which scripts and docs already call.
+#[derive(clap::Args, Debug)]
+struct Flags {
+    #[command(flatten)]
+    episodes: EpisodeArgs,
+    /// `render-scene ROOM:INDEX`: draw the top-down map and a strip of egocentric frames.
     #[arg(long, value_name = "ROOM:INDEX")]
     render_scene: Option<String>,
     /// Output PNG for --render-scene.
     #[arg(long, value_name = "PNG", default_value = "scene.png")]
     out: PathBuf,
-    /// Regenerate the committed data (validation and test episode files, scene fingerprints)
-    /// into this folder and exit; run after a GENERATOR_VERSION bump.
+    /// `write-data DIR`: regenerate the committed data into DIR and exit.
     #[arg(long, value_name = "DIR")]
     write_data: Option<PathBuf>,
-    /// Print the paper's Tables 1 and 2 (Markdown) from the reports scripts/reproduce.sh wrote
-    /// into DIR (random.json, oracle.json, <system>-s<seed>/test.json) and exit.
+    /// `tables DIR`: print the paper's Tables 1 and 2 from a scripts/reproduce.sh folder.
     #[arg(long, value_name = "DIR")]
     tables: Option<PathBuf>,
-    /// With --tables: also draw every run's validation Success against training episodes (from
-    /// <system>-s<seed>/run/log.jsonl) into this SVG.
+    /// With --tables: also draw every run's validation Success against episodes into this SVG.
     #[arg(long, value_name = "SVG", requires = "tables")]
     curves: Option<PathBuf>,
-    /// Draw the validation Success of the --log runs against training minutes into this PNG
-    /// and exit (docs/TRAINING.md's comparison of update rules).
+    /// `minutes-chart PNG`: draw the --log runs' validation Success against training minutes.
     #[arg(long, value_name = "PNG", requires = "log")]
     minutes_chart: Option<PathBuf>,
     /// With --minutes-chart: a run's training log as LABEL=PATH/log.jsonl (repeat per run).
     #[arg(long, value_name = "LABEL=LOG")]
     log: Vec<String>,
-    /// Score the frozen encoder ENCODER.json (with its .bpk beside it) on every --stride-th state
-    /// of the 20 validation scenes: target-visibility ROC AUC (mean and per target) and depth
-    /// MAE; print them, write them to --json, and exit.
+    /// Title of --minutes-chart.
+    #[arg(long, default_value = MINUTES_TITLE)]
+    title: String,
+    /// `probe-encoder ENCODER.json`: score the frozen encoder (figures to --json too).
     #[arg(long, value_name = "ENCODER.json")]
     probe_encoder: Option<PathBuf>,
     /// With --probe-encoder: score every N-th state of each validation scene.
     #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u32).range(1..))]
     stride: u32,
-    /// Title of --minutes-chart.
-    #[arg(long, default_value = "Validation Success against training minutes")]
-    title: String,
+}
+
+impl Flags {
+    /// The subcommand these flags spell, in the order the modes were tried before subcommands.
+    fn into_command(self) -> Command {
+        let Flags {
+            episodes,
+            render_scene,
+            out,
+            write_data,
+            tables,
+            curves,
+            minutes_chart,
+            log,
+            title,
+            probe_encoder,
+            stride,
+        } = self;
+        if let Some(encoder) = probe_encoder {
+            Command::ProbeEncoder(ProbeArgs {
+                encoder,
+                stride,
+                json: episodes.json,
+                backend: episodes.backend,
+            })
+        } else if let Some(out) = minutes_chart {
+            Command::MinutesChart(MinutesArgs { out, log, title })
+        } else if let Some(dir) = tables {
+            Command::Tables(TablesArgs { dir, curves })
+        } else if let Some(scene) = render_scene {
+            Command::RenderScene(RenderArgs { scene, out })
+        } else if let Some(dir) = write_data {
+            Command::WriteData(WriteDataArgs { dir })
+        } else {
+            Command::Episodes(episodes)
+        }
+    }
 }
 
 fn main() {
-    if let Err(e) = run(Args::parse()) {
+    let cli = Cli::parse();
+    let command = cli.command.unwrap_or_else(|| cli.flags.into_command());
+    let outcome = match command {
+        Command::Episodes(a) => score_episodes(a),
+        Command::ProbeEncoder(a) => probe(a),
+        Command::Tables(a) => tables(a),
+        Command::MinutesChart(a) => minutes_chart(a),
+        Command::RenderScene(a) => render_scene(a),
+        Command::WriteData(a) => write_data(a),
+    };
+    if let Err(e) = outcome {
         eprintln!("error: {e}");
         std::process::exit(2);
     }
 }
 
-fn progress(len: usize, what: &str) -> ProgressBar {
-    let bar = ProgressBar::new(len as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{msg:>14} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}",
-        )
-        .unwrap()
-        .progress_chars("=> "),
+fn progress(len: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = progress_bar(
+        len as u64,
+        "{msg:>14} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}",
     );
     bar.set_message(what.to_string());
     bar
-}
-
-/// Generates the worlds (scene + pose graph + visibility) of the given scenes, in parallel.
-fn build_worlds(ids: &[SceneId]) -> BTreeMap<SceneId, Arc<World>> {
-    let bar = progress(ids.len(), "scenes");
-    let worlds: Vec<(SceneId, Arc<World>)> = ids
-        .par_iter()
-        .map(|&id| {
-            let w = Arc::new(World::generate(id));
-            bar.inc(1);
-            (id, w)
-        })
-        .collect();
-    bar.finish_and_clear();
-    worlds.into_iter().collect()
 }
 
 fn make_agent(name: &str) -> Result<Box<dyn Agent + Send>, String> {
@@ -144,7 +267,7 @@ fn make_agent(name: &str) -> Result<Box<dyn Agent + Send>, String> {
 
 /// Loads a trained policy and its encoder, checking that they belong together.
 fn load_model(
-    args: &Args,
+    args: &EpisodeArgs,
     device: &burn::prelude::Device,
 ) -> Result<
     (
@@ -260,10 +383,11 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<(RunResult, Option<PathB
     Ok(runs)
 }
 
-/// The chart of `--minutes-chart`: each `LABEL=LOG` run's validation Success by minutes.
-fn minutes_chart(out: &std::path::Path, logs: &[String], title: &str) -> Result<(), String> {
+/// `minutes-chart`: each `LABEL=LOG` run's validation Success by minutes.
+fn minutes_chart(args: MinutesArgs) -> Result<(), String> {
+    let (out, title) = (&args.out, &args.title);
     let mut runs = Vec::new();
-    for spec in logs {
+    for spec in &args.log {
         let (label, path) = spec
             .split_once('=')
             .ok_or_else(|| format!("--log wants LABEL=PATH, not '{spec}'"))?;
@@ -280,8 +404,9 @@ fn minutes_chart(out: &std::path::Path, logs: &[String], title: &str) -> Result<
     Ok(())
 }
 
-/// `--probe-encoder`: the encoder's figures on the validation scenes.
-fn probe(args: &Args, manifest_path: &std::path::Path) -> Result<(), String> {
+/// `probe-encoder`: the encoder's figures on the validation scenes.
+fn probe(args: ProbeArgs) -> Result<(), String> {
+    let manifest_path = &args.encoder;
     let text = std::fs::read_to_string(manifest_path)
         .map_err(|e| format!("cannot read {}: {e}", manifest_path.display()))?;
     let m = spatial_nav::artifacts::Manifest::from_json(&text)?;
@@ -291,7 +416,7 @@ fn probe(args: &Args, manifest_path: &std::path::Path) -> Result<(), String> {
     let encoder = spatial_nav::artifacts::load_encoder(&m, &bytes, &device)?;
     let ids = SceneId::all_in(Split::Val);
     let worlds = build_worlds(&ids);
-    let refs: Vec<&World> = worlds.values().map(|w| w.as_ref()).collect();
+    let refs: Vec<&World> = ids.iter().map(|id| worlds[id].as_ref()).collect();
     let report = spatial_nav::probe::probe_encoder(&encoder, &refs, args.stride as usize, &device);
     for (name, auc) in &report.per_target {
         println!("{name:14} AUC {auc:.3}");
@@ -311,79 +436,8 @@ fn probe(args: &Args, manifest_path: &std::path::Path) -> Result<(), String> {
     Ok(())
 }
 
-fn run(args: Args) -> Result<(), String> {
-    if let Some(path) = &args.probe_encoder {
-        return probe(&args, path);
-    }
-    if let Some(out) = &args.minutes_chart {
-        return minutes_chart(out, &args.log, &args.title);
-    }
-    if let Some(dir) = &args.tables {
-        let (runs, run_dirs): (Vec<RunResult>, Vec<Option<PathBuf>>) =
-            reproduced_runs(dir)?.into_iter().unzip();
-        print!("{}", tables_markdown(&runs));
-        if let Some(out) = &args.curves {
-            let logs: Vec<(String, String)> = runs
-                .iter()
-                .zip(&run_dirs)
-                .filter_map(|(r, run_dir)| {
-                    let log = run_dir.as_ref()?.join("run").join("log.jsonl");
-                    Some((
-                        format!("{} s{}", r.system, r.seed),
-                        std::fs::read_to_string(log).ok()?,
-                    ))
-                })
-                .collect();
-            let svg = spatial_nav::plot::validation_curves_svg(
-                "Validation Success (200 episodes) of every run",
-                &logs,
-            );
-            std::fs::write(out, svg).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
-        }
-        return Ok(());
-    }
-    if let Some(scene) = &args.render_scene {
-        let id = SceneId::parse(scene)?;
-        let world = World::generate(id);
-        std::fs::write(&args.out, scene_sheet(&world).to_png())
-            .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
-        println!(
-            "wrote {} ({id}: {:.2} x {:.2} m, {} start cells)",
-            args.out.display(),
-            world.scene.width,
-            world.scene.depth,
-            world.start_cells().len()
-        );
-        return Ok(());
-    }
-    if let Some(dir) = &args.write_data {
-        let all: Vec<SceneId> = [Split::Train, Split::Val, Split::Test]
-            .into_iter()
-            .flat_map(SceneId::all_in)
-            .collect();
-        let worlds = build_worlds(&all);
-        let fingerprints: BTreeMap<String, String> = worlds
-            .iter()
-            .map(|(id, w)| (id.to_string(), format!("{:016x}", w.scene.fingerprint())))
-            .collect();
-        let path = dir.join("scene_fingerprints.json");
-        let text = serde_json::to_string_pretty(&fingerprints).expect("fingerprints serialise");
-        std::fs::write(&path, text + "\n")
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        println!("wrote {} ({} scenes)", path.display(), fingerprints.len());
-        for split in [Split::Val, Split::Test] {
-            let list: Vec<Arc<World>> = SceneId::all_in(split)
-                .iter()
-                .map(|id| worlds[id].clone())
-                .collect();
-            let set = generate_set(split, &list);
-            let path = dir.join(format!("episodes_{}.json", split.name()));
-            std::fs::write(&path, set.to_json())
-                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-            println!("wrote {} ({} episodes)", path.display(), set.episodes.len());
-        }
-        return Ok(());
-    }
+/// `episodes` (the default): an agent scored on episodes, the table printed.
+fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
     if args.agent != "model" {
         make_agent(&args.agent)?;
     }
@@ -427,14 +481,12 @@ fn run(args: Args) -> Result<(), String> {
         agent_name = name;
         let words = spatial_nav::words::WordVectors::builtin();
         let mut cache = spatial_nav::rollout::FeatureCache::new(encoder, device.clone());
-        let map: std::collections::HashMap<SceneId, Arc<World>> =
-            worlds.iter().map(|(k, v)| (*k, v.clone())).collect();
         spatial_nav::rollout::run_policy_episodes(
             &policy,
             !args.no_adapt,
             &mut cache,
             &words,
-            &map,
+            &worlds,
             &set.episodes,
             args.seed,
             args.batch.max(1),
@@ -493,6 +545,81 @@ fn run(args: Args) -> Result<(), String> {
             });
             writeln!(f, "{line}").map_err(|e| e.to_string())?;
         }
+    }
+    Ok(())
+}
+
+/// `tables`: the paper's Tables 1 and 2 from a reproduced grid, and optionally its curves.
+fn tables(args: TablesArgs) -> Result<(), String> {
+    let dir = &args.dir;
+    let (runs, run_dirs): (Vec<RunResult>, Vec<Option<PathBuf>>) =
+        reproduced_runs(dir)?.into_iter().unzip();
+    print!("{}", tables_markdown(&runs));
+    if let Some(out) = &args.curves {
+        let logs: Vec<(String, String)> = runs
+            .iter()
+            .zip(&run_dirs)
+            .filter_map(|(r, run_dir)| {
+                let log = run_dir.as_ref()?.join("run").join("log.jsonl");
+                Some((
+                    format!("{} s{}", r.system, r.seed),
+                    std::fs::read_to_string(log).ok()?,
+                ))
+            })
+            .collect();
+        let svg = spatial_nav::plot::validation_curves_svg(
+            "Validation Success (200 episodes) of every run",
+            &logs,
+        );
+        std::fs::write(out, svg).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+    }
+    Ok(())
+}
+
+/// `render-scene`: a scene's top-down map and a strip of its frames.
+fn render_scene(args: RenderArgs) -> Result<(), String> {
+    let scene = &args.scene;
+    let id = SceneId::parse(scene)?;
+    let world = World::generate(id);
+    std::fs::write(&args.out, scene_sheet(&world).to_png())
+        .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
+    println!(
+        "wrote {} ({id}: {:.2} x {:.2} m, {} start cells)",
+        args.out.display(),
+        world.scene.width,
+        world.scene.depth,
+        world.start_cells().len()
+    );
+    Ok(())
+}
+
+/// `write-data`: the committed episode sets and scene fingerprints, regenerated.
+fn write_data(args: WriteDataArgs) -> Result<(), String> {
+    let dir = &args.dir;
+    let all: Vec<SceneId> = [Split::Train, Split::Val, Split::Test]
+        .into_iter()
+        .flat_map(SceneId::all_in)
+        .collect();
+    let worlds = build_worlds(&all);
+    let fingerprints: BTreeMap<String, String> = worlds
+        .iter()
+        .map(|(id, w)| (id.to_string(), format!("{:016x}", w.scene.fingerprint())))
+        .collect();
+    let path = dir.join("scene_fingerprints.json");
+    let text = serde_json::to_string_pretty(&fingerprints).expect("fingerprints serialise");
+    std::fs::write(&path, text + "\n")
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    println!("wrote {} ({} scenes)", path.display(), fingerprints.len());
+    for split in [Split::Val, Split::Test] {
+        let list: Vec<Arc<World>> = SceneId::all_in(split)
+            .iter()
+            .map(|id| worlds[id].clone())
+            .collect();
+        let set = generate_set(split, &list);
+        let path = dir.join(format!("episodes_{}.json", split.name()));
+        std::fs::write(&path, set.to_json())
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        println!("wrote {} ({} episodes)", path.display(), set.episodes.len());
     }
     Ok(())
 }
