@@ -365,6 +365,42 @@ pub fn episode_gradients(
     (grads, norms)
 }
 
+/// One round of `envs` episodes played by `policy` and its gradients: an adaptive policy's
+/// episodes' meta-gradients (SAVN's runner, nothing clipped), or A2C's under `recipe.rule`.
+/// `None` when the round's loss is not finite. Returns the round's statistics and its
+/// gradient norm too. The main thread's A2C and every A3C worker play their rounds with it.
+#[allow(clippy::too_many_arguments)]
+pub fn play_round(
+    policy: &Policy,
+    cache: &mut FeatureCache,
+    sampler: &mut TrainingSampler,
+    words: &WordVectors,
+    rng: &mut Rng,
+    envs: usize,
+    recipe: &A3cRecipe,
+    device: &Device,
+) -> (Option<HashMap<ParamId, Gradient>>, UpdateStats, f32) {
+    if policy.config.adaptation.is_some() {
+        return crate::meta::adaptive_round(
+            policy,
+            cache,
+            sampler,
+            words,
+            rng,
+            envs,
+            recipe.meta,
+            device,
+        );
+    }
+    let (loss, tape, stats) = a2c_loss(policy, cache, sampler, words, rng, envs, device);
+    if stats.loss.is_finite() {
+        let (grads, norm) = round_gradients(recipe.rule, loss, tape, stats.episodes);
+        (Some(grads), stats, norm)
+    } else {
+        (None, stats, f32::NAN)
+    }
+}
+
 /// A round's clipped gradients under `rule`, from its summed loss over `episodes`, and the
 /// gradient norm before clipping (for rounds, the mean of the episodes').
 pub fn round_gradients(
@@ -477,35 +513,16 @@ pub fn a3c_worker(
             )
         };
         me.sampler.set_max_optimal(max_optimal);
-        // An adaptive policy's workers step on their episodes' meta-gradients (SAVN's runner).
-        let (grads, stats, grad_norm) = if local.config.adaptation.is_some() {
-            crate::meta::adaptive_round(
-                &local,
-                &mut me.cache,
-                &mut me.sampler,
-                words,
-                &mut me.rng,
-                me.envs,
-                recipe.meta,
-                device,
-            )
-        } else {
-            let (loss, tape, stats) = a2c_loss(
-                &local,
-                &mut me.cache,
-                &mut me.sampler,
-                words,
-                &mut me.rng,
-                me.envs,
-                device,
-            );
-            if stats.loss.is_finite() {
-                let (grads, norm) = round_gradients(recipe.rule, loss, tape, stats.episodes);
-                (Some(grads), stats, norm)
-            } else {
-                (None, stats, f32::NAN)
-            }
-        };
+        let (grads, stats, grad_norm) = play_round(
+            &local,
+            &mut me.cache,
+            &mut me.sampler,
+            words,
+            &mut me.rng,
+            me.envs,
+            recipe,
+            device,
+        );
         if let Some(grads) = grads {
             let mut g = shared
                 .lock()

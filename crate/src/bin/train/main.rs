@@ -4,23 +4,19 @@
 
 use burn::prelude::*;
 use clap::Parser;
-use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use spatial_nav::a2c::{
-    a2c_loss, a3c_worker, apply_update, backend_device, curriculum_max_optimal, A3cRecipe,
-    A3cShared, A3cUpdate, A3cWorker, UpdateRule,
+    a3c_worker, backend_device, A3cRecipe, A3cShared, A3cUpdate, A3cWorker, UpdateRule,
 };
-use spatial_nav::amsgrad::Amsgrad;
 use spatial_nav::artifacts::{
-    add_to_weights_index, load_encoder, load_policy, module_bytes, write_atomic, ArtifactKind,
-    Manifest,
+    add_to_weights_index, load_encoder, module_bytes, write_atomic, ArtifactKind, Manifest,
 };
 use spatial_nav::checkpoint::{self, Checkpoint, Progress};
+use spatial_nav::cli::build_worlds;
 use spatial_nav::encoder::{Encoder, FEATURE_DIM};
 use spatial_nav::episodes::{fixed_set, Episode, TrainingSampler};
-use spatial_nav::meta::{adaptive_round, SecondOrder};
+use spatial_nav::meta::SecondOrder;
 use spatial_nav::metrics::{Outcome, Report};
-use spatial_nav::model::{Adaptation, ModelConfig, ModelKind, Policy};
+use spatial_nav::model::{Adaptation, ModelConfig, ModelKind};
 use spatial_nav::plot::learning_curve_svg;
 use spatial_nav::rng::Rng;
 use spatial_nav::rollout::{run_policy_episodes, FeatureCache};
@@ -28,15 +24,20 @@ use spatial_nav::scene::{SceneId, Split};
 use spatial_nav::words::WordVectors;
 use spatial_nav::world::World;
 use std::collections::HashMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::sync::Mutex;
 use std::time::Instant;
 
+mod log;
 mod pretrain;
+mod resume;
+mod updates;
+use log::TrainingLog;
 use pretrain::pretrain_encoder;
+use resume::{start_run, Start};
+use updates::UpdateSource;
 
 #[derive(Parser, Debug, Clone)]
 #[command(
@@ -162,10 +163,15 @@ fn parse_meta(s: &str) -> Result<SecondOrder, String> {
 /// SAVN's and the paper's 1e-4 for rounds.
 fn learning_rate(args: &Args) -> f64 {
     args.lr.unwrap_or(match args.update {
-        UpdateRule::Mean => 5e-4,
-        UpdateRule::Rounds => 1e-4,
+        UpdateRule::Mean => MEAN_LR,
+        UpdateRule::Rounds => ROUNDS_LR,
     })
 }
+
+/// The mean step's learning rate: the best of those measured at our budget (docs/TRAINING.md).
+const MEAN_LR: f64 = 5e-4;
+/// The rounds' learning rate: SAVN's and the paper's.
+const ROUNDS_LR: f64 = 1e-4;
 
 fn parse_lr(s: &str) -> Result<f64, String> {
     let lr: f64 = s
@@ -191,34 +197,6 @@ fn main() {
     }
 }
 
-fn bar(len: u64, template: &str) -> ProgressBar {
-    let b = ProgressBar::new(len);
-    b.set_style(
-        ProgressStyle::with_template(template)
-            .unwrap()
-            .progress_chars("=> "),
-    );
-    b
-}
-
-fn build_worlds(ids: &[SceneId]) -> HashMap<SceneId, Arc<World>> {
-    let b = bar(
-        ids.len() as u64,
-        "{msg:>10} [{bar:40}] {pos}/{len} {elapsed_precise}",
-    );
-    b.set_message("scenes");
-    let v: Vec<(SceneId, Arc<World>)> = ids
-        .par_iter()
-        .map(|&id| {
-            let w = Arc::new(World::generate(id));
-            b.inc(1);
-            (id, w)
-        })
-        .collect();
-    b.finish_and_clear();
-    v.into_iter().collect()
-}
-
 fn train_ids(args: &Args) -> Vec<SceneId> {
     SceneId::all_in(Split::Train)
         .into_iter()
@@ -241,64 +219,12 @@ fn read_artifact(dir: &Path, name: &str) -> Result<Option<(Manifest, Vec<u8>)>, 
     Ok(Some((m, bytes)))
 }
 
-/// `--init`: the policy a run starts from, and the episodes it was trained for. A
-/// non-adaptive policy gains a fresh learned loss when the run adapts (`seed` draws it).
-fn warm_start(
-    path: &Path,
-    args: &Args,
-    kind: ModelKind,
-    encoder_sha: &str,
-    words: &WordVectors,
-    device: &Device,
-) -> Result<(Policy, u64), String> {
-    let name = path
-        .file_stem()
-        .and_then(|n| n.to_str())
-        .ok_or_else(|| format!("--init {}: not a weights file", path.display()))?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let (m, bytes) = read_artifact(dir, name)?.ok_or_else(|| {
-        format!(
-            "--init {}: needs {name}.bpk and {name}.json in {}",
-            path.display(),
-            dir.display()
-        )
-    })?;
-    if m.encoder_sha256.as_deref() != Some(encoder_sha) {
-        return Err(format!(
-            "--init {}: trained on encoder {}, but this run's encoder is {encoder_sha}",
-            path.display(),
-            m.encoder_sha256.as_deref().unwrap_or("?")
-        ));
-    }
-    let policy = load_policy(&m, &bytes, Some(kind), words.id(), device)
-        .map_err(|e| format!("--init {}: {e}", path.display()))?;
-    let policy = match (policy.config.adaptation.is_some(), args.adapt) {
-        (false, true) => policy.with_adaptation(Adaptation::for_kind(kind), args.seed),
-        (true, false) => {
-            return Err(format!(
-                "--init {}: an adaptive policy; pass --adapt to train it on",
-                path.display()
-            ))
-        }
-        _ => policy,
-    };
-    Ok((policy, m.training_episodes))
-}
-
 fn write_artifact(dir: &Path, name: &str, manifest: &Manifest, bytes: &[u8]) -> Result<(), String> {
     write_atomic(&dir.join(format!("{name}.bpk")), bytes)?;
     write_atomic(
         &dir.join(format!("{name}.json")),
         manifest.to_json().as_bytes(),
     )
-}
-
-/// The process's peak resident memory (VmHWM), MiB; `None` where /proc is unavailable.
-fn peak_rss_mb() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
 }
 
 /// The run folder: --run-dir, or runs/<model>-s<seed>.
@@ -399,36 +325,91 @@ fn run(args: Args) -> Result<(), String> {
     )
 }
 
-/// Keeps the lines of a resumed run's log up to its checkpoint's update. A run killed between
-/// checkpoints logged updates that the resumed run trains again; kept, they would appear twice.
-/// Rewritten atomically (temp file + rename), like the checkpoints.
+/// The validation subset: `n` episodes of the fixed validation set, every k-th, so that all four
+/// room types and all scenes are in it.
 fn validation_subset(n: usize) -> Vec<Episode> {
     let set = fixed_set(Split::Val).expect("committed validation set");
-    // Every k-th episode keeps all four room types and all scenes in the subset.
     let k = (set.episodes.len() / n.max(1)).max(1);
     set.episodes.into_iter().step_by(k).take(n).collect()
 }
 
-/// One round of adaptive training ([`adaptive_round`]) applied: one AMSGrad step per episode's
-/// meta-gradient, nothing clipped (as SAVN). Returns the policy (unchanged when the loss is not
-/// finite), the round's statistics and the mean norm of the episodes' meta-gradients.
-#[allow(clippy::too_many_arguments)]
-fn adaptive_update(
-    policy: Policy,
-    optim: &mut Amsgrad,
-    cache: &mut FeatureCache,
-    sampler: &mut TrainingSampler,
-    words: &WordVectors,
-    rng: &mut Rng,
-    args: &Args,
-    ad: &Device,
-) -> (Policy, spatial_nav::a2c::UpdateStats, f32) {
-    let (grads, stats, norm) = adaptive_round(
-        &policy, cache, sampler, words, rng, args.envs, args.meta, ad,
-    );
-    match grads {
-        Some(grads) => (optim.step(learning_rate(args), policy, &grads), stats, norm),
-        None => (policy, stats, norm),
+/// What a policy run holds fixed while it trains.
+struct PolicyRun<'a> {
+    run_dir: PathBuf,
+    config: ModelConfig,
+    params: usize,
+    encoder_sha: &'a str,
+    words: &'a WordVectors,
+    worlds: &'a HashMap<SceneId, Arc<World>>,
+    val_eps: Vec<Episode>,
+    device: &'a Device,
+}
+
+impl PolicyRun<'_> {
+    /// Validates the shared policy on the subset, keeps it as `best` when it beats the best so
+    /// far, and checkpoints the run: the log line first, so that a kill before the checkpoint
+    /// lands resumes from the previous one and trims this line, and a kill after keeps it.
+    fn validate_and_checkpoint(
+        &self,
+        shared: &Mutex<A3cShared>,
+        cache: &mut FeatureCache,
+        progress: &mut Progress,
+        streams: Option<(u64, u64)>,
+        mut line: serde_json::Value,
+        log: &mut TrainingLog,
+    ) -> Result<(), String> {
+        // The parameters and the optimiser state of one moment (A3C's workers wait).
+        let (frozen, optim_bytes) = {
+            let g = shared.lock().expect("the shared policy");
+            let p = g.policy.as_ref().expect("the shared policy is in place");
+            (p.valid(), g.optim.to_bytes())
+        };
+        let outcomes: Vec<Outcome> = run_policy_episodes(
+            &frozen,
+            true,
+            cache,
+            self.words,
+            self.worlds,
+            &self.val_eps,
+            VALIDATION_SEED,
+            VALIDATION_BATCH,
+            self.device,
+            |_| {},
+        )
+        .into_iter()
+        .map(|(o, _)| o)
+        .collect();
+        let report = Report::new(&self.config.name(), "val-subset", &outcomes);
+        let s = report.overall.success;
+        progress.last_val_success = Some(s);
+        line["val_success"] = s.into();
+        line["val_spl"] = report.overall.spl.into();
+        let bytes = module_bytes(frozen);
+        let mut m = Manifest::new(ArtifactKind::Policy, &bytes, self.params);
+        m.model = Some(self.config.clone());
+        m.word_vectors = Some(self.words.id().to_string());
+        m.training_episodes = progress.init_episodes + progress.episodes;
+        m.encoder_sha256 = Some(self.encoder_sha.to_string());
+        if progress.best_val_success.is_none_or(|b| s > b) {
+            progress.best_val_success = Some(s);
+            m.best_val_success = Some(s);
+            write_artifact(&self.run_dir, "best", &m, &bytes)?;
+        }
+        m.best_val_success = progress.best_val_success;
+        if let Some((rng, sampler)) = streams {
+            progress.rng_state = Some(rng);
+            progress.sampler_rng_state = Some(sampler);
+        }
+        log.write(&line)?;
+        checkpoint::save(
+            &self.run_dir,
+            &Checkpoint {
+                progress: progress.clone(),
+                manifest: m,
+                weights: bytes,
+                optimizer: optim_bytes,
+            },
+        )
     }
 }
 
@@ -449,97 +430,30 @@ fn train_policy(
     let mut config = ModelConfig::new(kind, FEATURE_DIM, words.dim());
     config.adaptation = args.adapt.then(|| Adaptation::for_kind(kind));
     let ad = device.clone().autodiff();
-    let mut policy = Policy::new(config.clone(), args.seed, &ad);
-    let mut progress = Progress::default();
-    let mut optim = Amsgrad::savn();
-    let mut resumed = false;
-    if args.resume {
-        match checkpoint::load(&run_dir)? {
-            Some(found) => {
-                resumed = true;
-                let c = found.checkpoint;
-                policy = load_policy(&c.manifest, &c.weights, Some(kind), words.id(), &ad)
-                    .map_err(|e| format!("{}: {e}", found.path.display()))?;
-                optim = optim
-                    .from_bytes(&c.optimizer, &policy)
-                    .map_err(|e| format!("bad optimizer state in {}: {e}", found.path.display()))?;
-                progress = c.progress;
-                if policy.config.adaptation.is_some() != args.adapt {
-                    return Err(format!(
-                        "{} holds a{} run: {} --adapt to resume it",
-                        found.path.display(),
-                        if args.adapt {
-                            " non-adaptive"
-                        } else {
-                            "n adaptive"
-                        },
-                        if args.adapt { "drop" } else { "pass" }
-                    ));
-                }
-                eprintln!(
-                    "resuming at update {} ({} episodes) from {}",
-                    progress.updates,
-                    progress.episodes,
-                    found.path.display()
-                );
-            }
-            None => eprintln!("no checkpoint in {}: starting fresh", run_dir.display()),
-        }
-    } else if checkpoint::exists(&run_dir) {
-        return Err(format!(
-            "{} already holds a run's checkpoint: pass --resume to continue it, or choose another --run-dir (nothing is overwritten)",
-            run_dir.display()
-        ));
-    }
-    if let (false, Some(path)) = (resumed, &args.init) {
-        let (start, episodes) = warm_start(path, args, kind, encoder_sha, words, &ad)?;
-        eprintln!(
-            "starting from {} ({episodes} episodes of training)",
-            path.display()
-        );
-        policy = start;
-        progress.init_episodes = episodes;
-    }
-    config = policy.config.clone();
+    let Start {
+        policy,
+        optim,
+        mut progress,
+        resumed,
+    } = start_run(args, kind, &config, &run_dir, encoder_sha, words, &ad)?;
     let params = policy.num_params();
     eprintln!("model {}: {} parameters", kind.name(), params);
+    let run = PolicyRun {
+        run_dir,
+        config: policy.config.clone(),
+        params,
+        encoder_sha,
+        words,
+        worlds,
+        val_eps: validation_subset(args.val_episodes),
+        device,
+    };
     let train_worlds: Vec<Arc<World>> = ids.iter().map(|id| worlds[id].clone()).collect();
-    // The episode and action streams continue where a resumed run stopped: from their saved
-    // states, or (checkpoints saved before those were) from seeds derived from the update.
-    let mut sampler =
-        TrainingSampler::new(train_worlds.clone(), args.seed ^ (progress.updates << 20));
-    let mut rng = Rng::derived(args.seed, &[0xa2c, progress.updates]);
-    if let (Some(r), Some(s)) = (progress.rng_state, progress.sampler_rng_state) {
-        rng = Rng::new(r);
-        sampler.set_rng_state(s);
-    }
     let mut cache = FeatureCache::new(encoder.clone(), device.clone());
-    let val_eps = validation_subset(args.val_episodes);
-    let log_path = run_dir.join("log.jsonl");
-    if resumed {
-        checkpoint::trim_log_to_checkpoint(&log_path, progress.updates)?;
-    }
-    // A resumed run continues its log; a fresh one replaces whatever a dead run left there.
-    let mut log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(resumed)
-        .write(true)
-        .truncate(!resumed)
-        .open(&log_path)
-        .map_err(|e| format!("cannot open {}: {e}", log_path.display()))?;
     let total_updates = args.episodes.div_ceil(args.envs as u64);
-    let curriculum_until = (args.curriculum * args.episodes as f64) as u64;
-    let b = bar(
-        total_updates,
-        "{msg} [{bar:30}] {pos}/{len} updates {elapsed_precise} eta {eta}",
-    );
-    b.set_position(progress.updates);
+    let mut log = TrainingLog::open(&run.run_dir, resumed, &progress, total_updates)?;
     let started = Instant::now();
     let elapsed_before = progress.elapsed_s;
-    let mut recent: Vec<(usize, usize)> = Vec::new();
-    let mut window_steps = 0usize;
-    let mut window_t = Instant::now();
-    let mut steps_per_s = 0.0;
     // Validation every `val_every` updates of 12 episodes, counted in episodes so that A3C's
     // smaller per-worker updates validate as often.
     let val_interval = args.val_every * (args.envs * args.workers) as u64;
@@ -551,15 +465,15 @@ fn train_policy(
         episodes: progress.episodes,
     });
     let stop = AtomicBool::new(false);
-    let (sender, updates) = std::sync::mpsc::channel::<A3cUpdate>();
     let recipe = A3cRecipe {
         rule: args.update,
         lr: learning_rate(args),
-        curriculum_until,
+        curriculum_until: (args.curriculum * args.episodes as f64) as u64,
         meta: args.meta,
     };
     std::thread::scope(|scope| -> Result<(), String> {
-        if args.workers > 1 {
+        let mut source = if args.workers > 1 {
+            let (sender, updates) = std::sync::mpsc::channel::<A3cUpdate>();
             for w in 0..args.workers as u64 {
                 let worker = A3cWorker {
                     cache: FeatureCache::new(encoder.clone(), device.clone()),
@@ -574,186 +488,66 @@ fn train_policy(
                     (sender.clone(), &shared, &stop, &ad, &recipe);
                 scope.spawn(move || a3c_worker(worker, shared, stop, sender, words, recipe, ad));
             }
-        }
-        drop(sender);
+            UpdateSource::Asynchronous { updates }
+        } else {
+            // The episode and action streams continue where a resumed run stopped: from their
+            // saved states, or (checkpoints saved before those were) from seeds derived from
+            // the update.
+            let mut sampler =
+                TrainingSampler::new(train_worlds.clone(), args.seed ^ (progress.updates << 20));
+            let mut rng = Rng::derived(args.seed, &[0xa2c, progress.updates]);
+            if let (Some(r), Some(s)) = (progress.rng_state, progress.sampler_rng_state) {
+                rng = Rng::new(r);
+                sampler.set_rng_state(s);
+            }
+            UpdateSource::Synchronous {
+                sampler,
+                rng,
+                envs: args.envs,
+            }
+        };
         let outcome = (|| -> Result<(), String> {
             while progress.updates < total_updates {
-                let (stats, grad_norm, max_l) = if args.workers > 1 {
-                    let u = updates
-                        .recv()
-                        .map_err(|_| "every A3C worker stopped".to_string())?;
-                    (u.stats, u.grad_norm, u.max_optimal)
-                } else {
-                    let max_l = curriculum_max_optimal(progress.episodes, curriculum_until);
-                    sampler.set_max_optimal(max_l);
-                    let mut g = shared.lock().expect("the shared policy");
-                    let policy = g.policy.take().expect("the shared policy is in place");
-                    if policy.config.adaptation.is_some() {
-                        let (next, stats, norm) = adaptive_update(
-                            policy,
-                            &mut g.optim,
-                            &mut cache,
-                            &mut sampler,
-                            words,
-                            &mut rng,
-                            args,
-                            &ad,
-                        );
-                        g.policy = Some(next);
-                        if stats.loss.is_finite() {
-                            g.episodes += stats.episodes as u64;
-                        }
-                        (stats, norm, max_l)
-                    } else {
-                        let (loss, tape, stats) = a2c_loss(
-                            &policy,
-                            &mut cache,
-                            &mut sampler,
-                            words,
-                            &mut rng,
-                            args.envs,
-                            &ad,
-                        );
-                        if stats.loss.is_finite() {
-                            let (next, norm) = apply_update(
-                                policy,
-                                &mut g.optim,
-                                args.update,
-                                loss,
-                                tape,
-                                stats.episodes,
-                                learning_rate(args),
-                            );
-                            g.policy = Some(next);
-                            g.episodes += stats.episodes as u64;
-                            (stats, norm, max_l)
-                        } else {
-                            g.policy = Some(policy);
-                            (stats, f32::NAN, max_l)
-                        }
-                    }
-                };
+                let update = source.next(&shared, &mut cache, words, &recipe, &ad)?;
+                let stats = &update.stats;
                 if !stats.loss.is_finite() {
-                    b.abandon();
+                    log.abandon();
                     return Err(format!(
                         "loss became {} at update {}; the last good checkpoint is {}",
                         stats.loss,
                         progress.updates,
-                        run_dir.join(checkpoint::CHECKPOINT_DIR).display()
+                        run.run_dir.join(checkpoint::CHECKPOINT_DIR).display()
                     ));
                 }
                 progress.updates += 1;
                 progress.episodes += stats.episodes as u64;
                 progress.env_steps += stats.steps as u64;
-                window_steps += stats.steps;
-                recent.push((stats.successes, stats.episodes));
-                if recent.len() > 50 {
-                    recent.remove(0);
-                }
-                if window_t.elapsed().as_secs_f64() > 5.0 {
-                    steps_per_s = window_steps as f64 / window_t.elapsed().as_secs_f64();
-                    window_steps = 0;
-                    window_t = Instant::now();
-                }
-                let running = 100.0 * recent.iter().map(|r| r.0).sum::<usize>() as f64
-                    / recent.iter().map(|r| r.1).sum::<usize>().max(1) as f64;
-                b.set_position(progress.updates);
-                if progress.updates % 50 == 0
-                    && !std::io::IsTerminal::is_terminal(&std::io::stderr())
-                {
-                    eprintln!(
-                "update {} | episodes {} | {:.0} env steps/s | train Success {:.1}% | last val Success {}",
-                progress.updates,
-                progress.episodes,
-                steps_per_s,
-                running,
-                progress.last_val_success.map(|v| format!("{v:.1}%")).unwrap_or("-".into())
-            );
-                }
-                b.set_message(format!(
-                    "ep {} | {:.0} steps/s | train S {:.1}% | val S {}",
-                    progress.episodes,
-                    steps_per_s,
-                    running,
-                    progress
-                        .last_val_success
-                        .map(|v| format!("{v:.1}%"))
-                        .unwrap_or("-".into())
-                ));
                 progress.elapsed_s = elapsed_before + started.elapsed().as_secs_f64();
-                let mut line = serde_json::json!({
-                    "update": progress.updates, "episodes": progress.episodes, "env_steps": progress.env_steps,
-                    "elapsed_s": progress.elapsed_s, "loss": stats.loss, "policy_loss": stats.policy_loss,
-                    "value_loss": stats.value_loss, "entropy": stats.entropy, "train_success": 100.0 * stats.successes as f64 / stats.episodes as f64,
-                    "steps_per_s": steps_per_s, "grad_norm": grad_norm, "max_optimal": max_l, "feature_cache_mb": cache.bytes() as f64 / 1e6,
-                    "peak_rss_mb": peak_rss_mb(),
-                });
+                let line = log.record(
+                    stats,
+                    update.grad_norm,
+                    update.max_optimal,
+                    &progress,
+                    cache.bytes(),
+                );
                 // A run out of time validates and checkpoints where it stops, as at its end.
                 let out_of_time = args.max_minutes > 0.0
                     && started.elapsed().as_secs_f64() > args.max_minutes * 60.0;
-                let is_last = progress.updates == total_updates || out_of_time;
-                if progress.episodes >= next_val || is_last {
+                if progress.episodes >= next_val || progress.updates == total_updates || out_of_time
+                {
                     while next_val <= progress.episodes {
                         next_val += val_interval;
                     }
-                    // The parameters and the optimiser state of one moment (A3C's workers wait).
-                    let (frozen, optim_bytes) = {
-                        let g = shared.lock().expect("the shared policy");
-                        let p = g.policy.as_ref().expect("the shared policy is in place");
-                        (p.valid(), g.optim.to_bytes())
-                    };
-                    let outcomes: Vec<Outcome> = run_policy_episodes(
-                        &frozen,
-                        true,
+                    run.validate_and_checkpoint(
+                        &shared,
                         &mut cache,
-                        words,
-                        worlds,
-                        &val_eps,
-                        VALIDATION_SEED,
-                        VALIDATION_BATCH,
-                        device,
-                        |_| {},
-                    )
-                    .into_iter()
-                    .map(|(o, _)| o)
-                    .collect();
-                    let report = Report::new(&config.name(), "val-subset", &outcomes);
-                    let s = report.overall.success;
-                    progress.last_val_success = Some(s);
-                    line["val_success"] = s.into();
-                    line["val_spl"] = report.overall.spl.into();
-                    let bytes = module_bytes(frozen);
-                    let mut m = Manifest::new(ArtifactKind::Policy, &bytes, params);
-                    m.model = Some(config.clone());
-                    m.word_vectors = Some(words.id().to_string());
-                    m.training_episodes = progress.init_episodes + progress.episodes;
-                    m.encoder_sha256 = Some(encoder_sha.to_string());
-                    if progress.best_val_success.is_none_or(|b| s > b) {
-                        progress.best_val_success = Some(s);
-                        m.best_val_success = Some(s);
-                        write_artifact(&run_dir, "best", &m, &bytes)?;
-                    }
-                    m.best_val_success = progress.best_val_success;
-                    // A2C's streams are saved so a resume draws on as if never stopped; A3C's
-                    // workers race, so their runs resume from derived seeds instead.
-                    if args.workers == 1 {
-                        progress.rng_state = Some(rng.state());
-                        progress.sampler_rng_state = Some(sampler.rng_state());
-                    }
-                    // The log line first: a kill before the checkpoint lands resumes from the
-                    // previous one and trims this line, a kill after keeps it.
-                    writeln!(log, "{line}").map_err(|e| e.to_string())?;
-                    checkpoint::save(
-                        &run_dir,
-                        &Checkpoint {
-                            progress: progress.clone(),
-                            manifest: m,
-                            weights: bytes,
-                            optimizer: optim_bytes,
-                        },
+                        &mut progress,
+                        source.stream_states(),
+                        line,
+                        &mut log,
                     )?;
                 } else {
-                    writeln!(log, "{line}").map_err(|e| e.to_string())?;
+                    log.write(&line)?;
                 }
                 if out_of_time {
                     eprintln!(
@@ -768,11 +562,12 @@ fn train_policy(
         stop.store(true, Ordering::Relaxed);
         outcome
     })?;
-    b.finish();
-    write_curve(&run_dir, kind, args.seed)?;
+    log.finish();
+    write_curve(&run.run_dir, kind, args.seed)?;
     // Export the best-validation checkpoint for the page.
-    let (m, bytes) = read_artifact(&run_dir, "best")?.ok_or("no validated checkpoint to export")?;
-    let name = config.name();
+    let (m, bytes) =
+        read_artifact(&run.run_dir, "best")?.ok_or("no validated checkpoint to export")?;
+    let name = run.config.name();
     write_artifact(&args.out, &name, &m, &bytes)?;
     add_to_weights_index(&args.out, &name)?;
     println!(

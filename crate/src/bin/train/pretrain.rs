@@ -5,6 +5,7 @@
 use super::*;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::TensorData;
+use rayon::prelude::*;
 use spatial_nav::catalog::ObjectClass;
 use spatial_nav::encoder::{normalise_features, supervision_loss, visibility_loss};
 use spatial_nav::metrics::roc_auc;
@@ -161,6 +162,19 @@ fn encoder_accuracy(
     )
 }
 
+/// Frames per Adam step.
+const ENCODER_BATCH: usize = 32;
+/// Adam's rate in every epoch but the last, and in the last.
+const ENCODER_LR: f64 = 1e-3;
+const ENCODER_LAST_EPOCH_LR: f64 = 3e-4;
+/// Seed of the order in which each epoch visits the frames.
+const ENCODER_SHUFFLE_SEED: u64 = 13;
+/// Seeds of the poses drawn for the training and the validation frames.
+const TRAIN_FRAMES_SEED: u64 = 11;
+const VALIDATION_FRAMES_SEED: u64 = 12;
+/// Frames rendered in the validation scenes to report the encoder's figures on.
+const VALIDATION_FRAMES: usize = 2000;
+
 pub(crate) fn pretrain_encoder(
     args: &Args,
     worlds: &HashMap<SceneId, Arc<World>>,
@@ -172,10 +186,10 @@ pub(crate) fn pretrain_encoder(
         "encoder: rendering {} training frames...",
         args.encoder_frames
     );
-    let train = encoder_dataset(worlds, ids, args.encoder_frames, 11);
+    let train = encoder_dataset(worlds, ids, args.encoder_frames, TRAIN_FRAMES_SEED);
     let n = train.states.len();
     let val_ids = SceneId::all_in(Split::Val);
-    let val = encoder_dataset(worlds, &val_ids, 2000, 12);
+    let val = encoder_dataset(worlds, &val_ids, VALIDATION_FRAMES, VALIDATION_FRAMES_SEED);
     let vn = val.states.len();
     eprintln!(
         "encoder: {n} train / {vn} validation frames in {:.1}s",
@@ -184,10 +198,10 @@ pub(crate) fn pretrain_encoder(
     let ad = device.clone().autodiff();
     let mut enc = Encoder::new(&ad);
     let mut optim = AdamConfig::new().init();
-    let batch = 32;
-    let mut rng = Rng::new(13);
+    let batch = ENCODER_BATCH;
+    let mut rng = Rng::new(ENCODER_SHUFFLE_SEED);
     let steps = args.encoder_epochs * n.div_ceil(batch);
-    let b = bar(
+    let b = spatial_nav::cli::progress_bar(
         steps as u64,
         "encoder [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta} {msg}",
     );
@@ -196,9 +210,9 @@ pub(crate) fn pretrain_encoder(
         rng.shuffle(&mut order);
         let mut epoch_loss = (0.0f64, 0usize);
         let lr = if epoch + 1 == args.encoder_epochs {
-            3e-4
+            ENCODER_LAST_EPOCH_LR
         } else {
-            1e-3
+            ENCODER_LR
         };
         for chunk in order.chunks(batch) {
             let (x, c, d, v) = batch_tensors(&train, chunk, &ad);

@@ -152,6 +152,10 @@ pub struct Adaptation {
 impl Adaptation {
     /// SAVN's gradient_limit: at most 4 inner steps per episode.
     pub const MAX_STEPS: usize = 4;
+    /// The inner step size α of SAVN (the baseline with adaptation).
+    pub const SAVN_ALPHA: f32 = 1e-4;
+    /// α of ours and its ablations (the paper's code).
+    pub const OURS_ALPHA: f32 = 0.01;
 
     /// The paper's setting for a model: α 0.01 (the paper's code) for ours and its
     /// ablations, 1e-4 for the baseline, which with adaptation is SAVN.
@@ -160,9 +164,9 @@ impl Adaptation {
             window: WINDOW,
             steps: Adaptation::MAX_STEPS,
             alpha: if kind == ModelKind::Baseline {
-                1e-4
+                Adaptation::SAVN_ALPHA
             } else {
-                0.01
+                Adaptation::OURS_ALPHA
             },
         }
     }
