@@ -237,7 +237,12 @@ try {
     'an episode number out of range is refused with a message');
   await odd.page.check('input[name=mode][value=custom]');
   for (const bad of ['', '1.5', '-3']) {
-    await odd.page.evaluate((v) => { document.getElementById('seed').value = v; }, bad);
+    // Set as typed (fill refuses these in a number box): the value, then the input event.
+    await odd.page.evaluate((v) => {
+      const seed = document.getElementById('seed');
+      seed.value = v;
+      seed.dispatchEvent(new Event('input', { bubbles: true }));
+    }, bad);
     await odd.page.click('#start');
   }
   const seedMsg = await odd.page.textContent('#errors');

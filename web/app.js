@@ -10,10 +10,12 @@ const KEYS = { ArrowUp: 'MoveAhead', ArrowLeft: 'RotateLeft', ArrowRight: 'Rotat
 const VIEW = 300;
 const MAP_PX_PER_M = 52;
 
+// Everything the page knows, in one place. `controls` is the form's values, read by
+// readControls on every change and nowhere else, so the logic below never reads the DOM.
 const state = {
   nav: null, catalog: null, episodes: {}, policies: [], panels: [], playing: false, timer: null,
   human: { episodes: 0, successes: 0, splSum: 0 }, stepTimes: [], updateTimes: [], weightErrors: [],
-  wasm: null,
+  wasm: null, controls: null,
 };
 window.spatialNav = state; // for the browser test and for curious researchers
 
@@ -81,37 +83,55 @@ function fillSelect(sel, values, labels = values, keep = true) {
   if (keep && values.includes(old)) sel.value = old;
 }
 
+/// Snapshots every control into state.controls. Registered on the document in the capture
+/// phase, so it runs before any control's own listener; called after the page sets a value.
+function readControls() {
+  state.controls = {
+    mode: document.querySelector('input[name=mode]:checked').value,
+    split: $('split').value, episodeIndex: $('episode-index').value,
+    room: $('room').value, scene: $('scene').value, target: $('target').value, seed: $('seed').value,
+    agents: [$('agent-a').value, $('agent-b').value], sideBySide: $('side-by-side').checked,
+    speed: Number($('speed').value),
+    evaluation: { agent: $('eval-agent').value, split: $('eval-split').value, limit: $('eval-limit').value },
+  };
+}
+
 function setupControls() {
+  document.addEventListener('input', readControls, true);
+  document.addEventListener('change', readControls, true);
   const cat = state.catalog;
   fillSelect($('room'), cat.rooms.map((r) => r.name), cat.rooms.map((r) => r.title));
   const roomChanged = () => {
-    const room = cat.rooms.find((r) => r.name === $('room').value);
+    const room = cat.rooms.find((r) => r.name === state.controls.room);
     const scenes = [...room.scenes.test, ...room.scenes.val, ...room.scenes.train];
     fillSelect($('scene'), scenes, scenes.map((s) => `${s} (${splitOf(room, s)})`), false);
     fillSelect($('target'), room.targets, room.targets, false);
+    readControls();
   };
   $('room').addEventListener('change', roomChanged);
+  readControls();
   roomChanged();
   const agents = JSON.parse(state.nav.agents());
   const label = (a) => {
     const p = state.policies.find((q) => q.name === a);
     return p ? `${a} (${(p.parameters / 1e6).toFixed(2)}M params, ${p.training_episodes} episodes)` : a;
   };
+  const first = defaultAgent();
   fillSelect($('agent-a'), agents, agents.map(label));
-  $('agent-a').value = defaultAgent();
+  $('agent-a').value = first;
   const others = agents.filter((a) => a !== 'human');
   fillSelect($('agent-b'), others, others.map(label));
   // Side by side compares the default agent with another trained one, else with random.
-  const rival = state.policies.map((p) => p.name).find((n) => n !== $('agent-a').value);
+  const rival = state.policies.map((p) => p.name).find((n) => n !== first);
   $('agent-b').value = rival ?? 'random';
-  const evalAgents = agents.filter((a) => a !== 'human');
-  fillSelect($('eval-agent'), evalAgents, evalAgents.map(label));
-  $('eval-agent').value = $('agent-a').value;
-  $('speed').addEventListener('input', () => { $('speed-label').textContent = $('speed').value; });
-  $('side-by-side').addEventListener('change', () => { $('panel-b').hidden = !$('side-by-side').checked; });
+  fillSelect($('eval-agent'), others, others.map(label));
+  $('eval-agent').value = first;
+  readControls();
+  $('speed').addEventListener('input', () => { $('speed-label').textContent = state.controls.speed; });
+  $('side-by-side').addEventListener('change', () => { $('panel-b').hidden = !state.controls.sideBySide; });
   const describe = () => {
-    const eps = state.episodes[$('split').value];
-    const i = Number($('episode-index').value);
+    const eps = state.episodes[state.controls.split];
+    const i = Number(state.controls.episodeIndex);
     $('episode-index').max = eps.length - 1;
     const e = eps[i];
     $('episode-desc').textContent = e ? `${e.scene}: find ${e.target} (L = ${e.L})` : `choose 0–${eps.length - 1}`;
@@ -155,7 +175,7 @@ function makePanel(el) {
 }
 
 function activePanels() {
-  return $('side-by-side').checked ? state.panels : state.panels.slice(0, 1);
+  return state.controls.sideBySide ? state.panels : state.panels.slice(0, 1);
 }
 
 /// The episode number or start seed typed in the boxes, checked before anything is closed.
@@ -167,34 +187,35 @@ function episodeChoice(mode) {
     }
     return v;
   };
+  const c = state.controls;
   if (mode === 'fixed') {
-    const eps = state.episodes[$('split').value];
-    return whole($('episode-index').value, eps.length - 1, `${$('split').value} episode number`);
+    return whole(c.episodeIndex, state.episodes[c.split].length - 1, `${c.split} episode number`);
   }
-  return whole($('seed').value, 2 ** 32 - 1, 'start seed');
+  return whole(c.seed, 2 ** 32 - 1, 'start seed');
 }
 
 function startEpisode() {
   pause();
-  const mode = document.querySelector('input[name=mode]:checked').value;
+  const c = state.controls;
+  const mode = c.mode;
   const choice = episodeChoice(mode);
   for (const p of state.panels) {
     if (p.run !== null) state.nav.close(p.run);
     p.run = null; p.views = [];
   }
-  const agents = [$('agent-a').value, $('agent-b').value];
+  const agents = c.agents;
   activePanels().forEach((p, k) => {
     p.agent = agents[k];
     if (mode === 'fixed') {
-      p.run = state.nav.startFixed(p.agent, $('split').value, choice);
+      p.run = state.nav.startFixed(p.agent, c.split, choice);
     } else {
-      p.run = state.nav.startCustom(p.agent, $('scene').value, $('target').value, undefined, undefined, undefined, choice);
+      p.run = state.nav.startCustom(p.agent, c.scene, c.target, undefined, undefined, undefined, choice);
     }
     p.views.push(JSON.parse(state.nav.view(p.run)));
     p.name.textContent = `${k === 0 ? 'A' : 'B'}: ${p.agent}`;
   });
   $('map-a-label').textContent = `A: ${agents[0]}`;
-  $('map-b-label').textContent = $('side-by-side').checked ? `B: ${agents[1]}` : 'B: —';
+  $('map-b-label').textContent = c.sideBySide ? `B: ${agents[1]}` : 'B: —';
   const human = agents[0] === 'human';
   $('play').disabled = human;
   $('step').disabled = human;
@@ -241,7 +262,7 @@ function play() {
     if (!state.playing) return;
     let ok = false;
     guard(() => { ok = stepAll(); });
-    if (ok && state.playing) state.timer = setTimeout(tick, 1000 / Number($('speed').value));
+    if (ok && state.playing) state.timer = setTimeout(tick, 1000 / state.controls.speed);
   };
   tick();
 }
@@ -262,7 +283,7 @@ function onKey(e) {
     if (stepPanel(a, action)) {
       // Side by side, the other agent takes one step for each of the human's.
       const b = state.panels[1];
-      if ($('side-by-side').checked && b.agent !== 'human') stepPanel(b);
+      if (state.controls.sideBySide && b.agent !== 'human') stepPanel(b);
       drawAll();
     }
     const v = a.views.at(-1);
@@ -416,7 +437,7 @@ function drawBeta(p) {
 function drawMap() {
   const [a, b] = state.panels;
   if (a.run === null) return;
-  const other = $('side-by-side').checked && b.run !== null ? b.run : undefined;
+  const other = state.controls.sideBySide && b.run !== null ? b.run : undefined;
   const im = state.nav.map(a.run, other, MAP_PX_PER_M);
   const c = $('map');
   c.width = im.width; c.height = im.height;
@@ -427,9 +448,8 @@ function drawMap() {
 
 let worker = null;
 function runEvaluator() {
-  const agent = $('eval-agent').value;
-  const split = $('eval-split').value;
-  const limit = $('eval-limit').value ? Number($('eval-limit').value) : undefined;
+  const { agent, split, limit: rawLimit } = state.controls.evaluation;
+  const limit = rawLimit ? Number(rawLimit) : undefined;
   $('eval-run').disabled = true;
   $('eval-progress').hidden = false;
   $('eval-progress').value = 0;
@@ -491,7 +511,8 @@ async function main() {
   // The default episode plays by itself, so the attention moves before the visitor does
   // anything; Pause (or any control) stops it.
   guard(() => { startEpisode(); play(); });
-  setStatus(`Ready (${loaded}): ${$('agent-a').value} plays ${$('split').value} episode ${$('episode-index').value}. Pause, or choose another episode and press Start.`);
+  const c = state.controls;
+  setStatus(`Ready (${loaded}): ${c.agents[0]} plays ${c.split} episode ${c.episodeIndex}. Pause, or choose another episode and press Start.`);
 }
 
 main();
