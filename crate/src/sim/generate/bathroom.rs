@@ -21,73 +21,42 @@ impl Builder {
             self.taken.push(tr);
             let c = jitter(&mut self.rng, [240, 242, 245], 0.03);
             let tub = self.add_instance(Bathtub, tr, true, c);
-            self.lpart(tub, tr, tub_wall, (0.0, 1.0), (0.0, 1.0), (0.0, 0.55), c);
             let water = jitter(&mut self.rng, [170, 210, 230], 0.05);
-            self.lpart(
-                tub,
-                tr,
-                tub_wall,
-                (0.07, 0.93),
-                (0.12, 0.88),
-                (0.55, 0.556),
-                water,
+            self.local_parts(
+                Local::new(tub, tr, tub_wall),
+                &[
+                    ((0.0, 1.0), (0.0, 1.0), (0.0, 0.55), c),
+                    ((0.07, 0.93), (0.12, 0.88), (0.55, 0.556), water),
+                ],
             );
             let (rmin, rmax) = Self::local(tr, tub_wall, 0.0, 1.0, 0.88, 1.0, 0.55, 0.55);
-            tub_surface = Some(self.add_surface(
-                Rect::new(rmin[0], rmin[2], rmax[0], rmax[2]),
-                0.55,
-                Bathtub,
-            ));
+            tub_surface = Some(self.add_surface(footprint(rmin, rmax), 0.55, Bathtub));
         }
         // Toilet against a wall with the paper beside it.
         let (toilet_wall, tlr) = self.find_against(&SIDES, 0.45, 0.7, 0.2)?;
         let c = jitter(&mut self.rng, [245, 245, 248], 0.02);
         let toilet = self.add_instance(Toilet, tlr, true, c);
-        self.lpart(
-            toilet,
-            tlr,
-            toilet_wall,
-            (0.05, 0.95),
-            (0.0, 0.28),
-            (0.38, 0.8),
-            c,
-        );
-        self.lpart(
-            toilet,
-            tlr,
-            toilet_wall,
-            (0.15, 0.85),
-            (0.25, 0.95),
-            (0.0, 0.38),
-            c,
-        );
-        self.lpart(
-            toilet,
-            tlr,
-            toilet_wall,
-            (0.08, 0.92),
-            (0.25, 1.0),
-            (0.38, 0.42),
-            darker(c, 0.95),
+        self.local_parts(
+            Local::new(toilet, tlr, toilet_wall),
+            &[
+                ((0.05, 0.95), (0.0, 0.28), (0.38, 0.8), c),
+                ((0.15, 0.85), (0.25, 0.95), (0.0, 0.38), c),
+                ((0.08, 0.92), (0.25, 1.0), (0.38, 0.42), darker(c, 0.95)),
+            ],
         );
         let tank_top = Self::local(tlr, toilet_wall, 0.05, 0.95, 0.0, 0.28, 0.8, 0.8);
         // Toilet paper: on a wall holder beside the toilet, or on the tank.
         let left = self.rng.chance(0.5);
         let a = if left { -0.35 } else { 1.1 };
         let (pmin, pmax) = Self::local(tlr, toilet_wall, a, a + 0.25, 0.4, 0.56, 0.62, 0.73);
-        let pr = Rect::new(pmin[0], pmin[2], pmax[0], pmax[2]);
+        let pr = footprint(pmin, pmax);
         if self.inside(&pr) && self.free(&pr) && self.rng.chance(0.8) {
             let (hmin, hmax) =
                 Self::local(tlr, toilet_wall, a + 0.05, a + 0.2, 0.0, 0.4, 0.7, 0.71);
-            let paper = self.small_object(
-                ToiletPaper,
-                Rect::new(pmin[0], pmin[2], pmax[0], pmax[2]).grown(-0.03),
-                0.62,
-                0.11,
-            );
+            let paper = self.small_object(ToiletPaper, pr.grown(-0.03), 0.62, 0.11);
             self.part(paper, hmin, hmax, [180, 180, 185]);
         } else {
-            let top = Rect::new(tank_top.0[0], tank_top.0[2], tank_top.1[0], tank_top.1[2]);
+            let top = footprint(tank_top.0, tank_top.1);
             let s = self.add_surface(top.grown(-0.02), 0.8, Toilet);
             self.small_on(s, ToiletPaper, None)?;
         }
@@ -108,7 +77,7 @@ impl Builder {
             0.85,
             0.85,
         );
-        let sink_r = Rect::new(smin[0], smin[2], smax[0], smax[2]);
+        let sink_r = footprint(smin, smax);
         let sink_c = jitter(&mut self.rng, [250, 250, 252], 0.02);
         let sink = self.add_instance(Sink, sink_r, false, sink_c);
         self.part(
@@ -123,23 +92,11 @@ impl Builder {
             [sink_r.x1 - 0.04, 0.902, sink_r.z1 - 0.04],
             [175, 195, 210],
         );
-        self.lpart(
-            sink,
-            vr,
-            vwall,
-            (0.48, 0.52),
-            (0.05, 0.2),
-            (0.85, 1.1),
-            [200, 200, 205],
-        );
+        let tap = ((0.48, 0.52), (0.05, 0.2), (0.85, 1.1), [200, 200, 205]);
+        self.local_parts(Local::new(sink, vr, vwall), &[tap]);
         self.surfaces[vanity_surface].used.push(sink_r.grown(0.02));
         let (mmin, mmax) = Self::local(vr, vwall, 0.1, 0.9, 0.0, 0.03, 1.2, 1.9);
-        let mirror = self.add_instance(
-            Mirror,
-            Rect::new(mmin[0], mmin[2], mmax[0], mmax[2]),
-            false,
-            [200, 220, 230],
-        );
+        let mirror = self.add_instance(Mirror, footprint(mmin, mmax), false, [200, 220, 230]);
         let glass = jitter(&mut self.rng, [200, 222, 232], 0.05);
         self.part(mirror, mmin, mmax, glass);
         let sink_centre = ((sink_r.x0 + sink_r.x1) / 2.0, (sink_r.z0 + sink_r.z1) / 2.0);
@@ -165,12 +122,7 @@ impl Builder {
                 self.wall_spans.push((w, t, t + 0.5));
                 let (tmin, tmax) = self.wall_mounted(w, t, t + 0.5, 0.9, 1.5, 0.05);
                 let c = jitter(&mut self.rng, [120, 180, 200], 0.4);
-                let towel = self.add_instance(
-                    Towel,
-                    Rect::new(tmin[0], tmin[2], tmax[0], tmax[2]),
-                    false,
-                    c,
-                );
+                let towel = self.add_instance(Towel, footprint(tmin, tmax), false, c);
                 self.part(towel, tmin, tmax, c);
                 break;
             }

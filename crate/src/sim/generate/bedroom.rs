@@ -30,40 +30,21 @@ impl Builder {
         self.taken.push(br);
         let frame = jitter(&mut self.rng, [120, 90, 65], 0.3);
         let bed = self.add_instance(Bed, br, true, frame);
-        self.lpart(bed, br, bed_wall, (0.0, 1.0), (0.0, 1.0), (0.0, 0.3), frame);
         let head = self.rng.range(0.9, 1.15);
-        self.lpart(
-            bed,
-            br,
-            bed_wall,
-            (0.0, 1.0),
-            (0.0, 0.04),
-            (0.0, head),
-            frame,
-        );
         let sheet = jitter(&mut self.rng, [235, 235, 230], 0.05);
-        self.lpart(
-            bed,
-            br,
-            bed_wall,
-            (0.02, 0.98),
-            (0.04, 0.99),
-            (0.3, 0.52),
-            sheet,
-        );
         let blanket = [
             self.rng.range(60.0, 220.0) as u8,
             self.rng.range(60.0, 220.0) as u8,
             self.rng.range(60.0, 220.0) as u8,
         ];
-        self.lpart(
-            bed,
-            br,
-            bed_wall,
-            (0.0, 1.0),
-            (0.35, 1.0),
-            (0.5, 0.56),
-            blanket,
+        self.local_parts(
+            Local::new(bed, br, bed_wall),
+            &[
+                ((0.0, 1.0), (0.0, 1.0), (0.0, 0.3), frame),
+                ((0.0, 1.0), (0.0, 0.04), (0.0, head), frame),
+                ((0.02, 0.98), (0.04, 0.99), (0.3, 0.52), sheet),
+                ((0.0, 1.0), (0.35, 1.0), (0.5, 0.56), blanket),
+            ],
         );
         for (a0, a1) in if bw > 1.2 {
             vec![(0.08, 0.46), (0.54, 0.92)]
@@ -71,12 +52,7 @@ impl Builder {
             vec![(0.15, 0.85)]
         } {
             let (pmin, pmax) = Self::local(br, bed_wall, a0, a1, 0.06, 0.2, 0.52, 0.64);
-            let p = self.add_instance(
-                Pillow,
-                Rect::new(pmin[0], pmin[2], pmax[0], pmax[2]),
-                false,
-                sheet,
-            );
+            let p = self.add_instance(Pillow, footprint(pmin, pmax), false, sheet);
             self.part(p, pmin, pmax, darker(sheet, 0.96));
         }
         // Nightstands beside the bed's head.
@@ -121,33 +97,14 @@ impl Builder {
         if let Some((w, r)) = self.find_against(&SIDES, kw, 0.6, 0.6) {
             let c = jitter(&mut self.rng, [160, 130, 100], 0.25);
             let desk = self.add_instance(Desk, r, true, c);
-            self.lpart(desk, r, w, (0.0, 1.0), (0.0, 1.0), (0.72, 0.76), c);
-            self.lpart(
-                desk,
-                r,
-                w,
-                (0.0, 0.05),
-                (0.05, 0.95),
-                (0.0, 0.72),
-                darker(c, 0.8),
-            );
-            self.lpart(
-                desk,
-                r,
-                w,
-                (0.95, 1.0),
-                (0.05, 0.95),
-                (0.0, 0.72),
-                darker(c, 0.8),
-            );
-            self.lpart(
-                desk,
-                r,
-                w,
-                (0.6, 0.95),
-                (0.05, 0.95),
-                (0.3, 0.72),
-                darker(c, 0.9),
+            self.local_parts(
+                Local::new(desk, r, w),
+                &[
+                    ((0.0, 1.0), (0.0, 1.0), (0.72, 0.76), c),
+                    ((0.0, 0.05), (0.05, 0.95), (0.0, 0.72), darker(c, 0.8)),
+                    ((0.95, 1.0), (0.05, 0.95), (0.0, 0.72), darker(c, 0.8)),
+                    ((0.6, 0.95), (0.05, 0.95), (0.3, 0.72), darker(c, 0.9)),
+                ],
             );
             self.add_surface(r.grown(-0.03), 0.76, Desk);
             let (cmin, cmax) = Self::local(
@@ -160,7 +117,7 @@ impl Builder {
                 0.0,
                 0.0,
             );
-            let chair_r = Rect::new(cmin[0], cmin[2], cmax[0], cmax[2]);
+            let chair_r = footprint(cmin, cmax);
             if self.free(&chair_r) {
                 self.taken.push(chair_r);
                 // The chair's back faces away from the desk.

@@ -15,49 +15,23 @@ impl Builder {
         drawers: usize,
     ) -> u16 {
         let inst = self.add_instance(class, r, true, body);
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (0.0, 1.0),
-            (0.0, 0.95),
-            (0.0, 0.08),
-            darker(body, 0.5),
-        );
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (0.0, 1.0),
-            (0.0, 0.97),
-            (0.08, h - 0.04),
-            body,
-        );
-        self.lpart(inst, r, facing, (0.0, 1.0), (0.0, 1.0), (h - 0.04, h), top);
+        let mut boxes = vec![
+            ((0.0, 1.0), (0.0, 0.95), (0.0, 0.08), darker(body, 0.5)),
+            ((0.0, 1.0), (0.0, 0.97), (0.08, h - 0.04), body),
+            ((0.0, 1.0), (0.0, 1.0), (h - 0.04, h), top),
+        ];
+        // Each drawer's front, then its handle.
         let n = drawers.max(1);
         for k in 0..n {
             let a0 = k as f32 / n as f32 + 0.02;
             let a1 = (k + 1) as f32 / n as f32 - 0.02;
-            self.lpart(
-                inst,
-                r,
-                facing,
-                (a0, a1),
-                (0.97, 0.985),
-                (0.12, h - 0.08),
-                darker(body, 0.88),
-            );
             let am = (a0 + a1) / 2.0;
-            self.lpart(
-                inst,
-                r,
-                facing,
-                (am - 0.03, am + 0.03),
-                (0.985, 1.0),
-                (h - 0.17, h - 0.14),
-                [70, 70, 75],
-            );
+            let (front, handle, handle_a) =
+                (darker(body, 0.88), [70, 70, 75], (am - 0.03, am + 0.03));
+            boxes.push(((a0, a1), (0.97, 0.985), (0.12, h - 0.08), front));
+            boxes.push((handle_a, (0.985, 1.0), (h - 0.17, h - 0.14), handle));
         }
+        self.local_parts(Local::new(inst, r, facing), &boxes);
         self.add_surface(r.grown(-0.03), h, class);
         inst
     }
@@ -97,7 +71,8 @@ impl Builder {
                 darker(c, 0.7),
             );
         }
-        self.lpart(inst, r, back, (0.0, 1.0), (0.0, 0.12), (seat, 0.95), c);
+        let back_rest = ((0.0, 1.0), (0.0, 0.12), (seat, 0.95), c);
+        self.local_parts(Local::new(inst, r, back), &[back_rest]);
         inst
     }
 
@@ -114,53 +89,18 @@ impl Builder {
         } else {
             0.16
         };
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (0.0, 1.0),
-            (0.0, 1.0),
-            (0.0, 0.12),
-            darker(c, 0.5),
-        );
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (arm, 1.0 - arm),
-            (0.25, 1.0),
-            (0.12, 0.44),
-            c,
-        );
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (0.0, 1.0),
-            (0.0, 0.25),
-            (0.12, 0.85),
-            darker(c, 0.9),
-        );
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (0.0, arm),
-            (0.25, 1.0),
-            (0.12, 0.62),
-            darker(c, 0.85),
-        );
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (1.0 - arm, 1.0),
-            (0.25, 1.0),
-            (0.12, 0.62),
-            darker(c, 0.85),
+        self.local_parts(
+            Local::new(inst, r, facing),
+            &[
+                ((0.0, 1.0), (0.0, 1.0), (0.0, 0.12), darker(c, 0.5)),
+                ((arm, 1.0 - arm), (0.25, 1.0), (0.12, 0.44), c),
+                ((0.0, 1.0), (0.0, 0.25), (0.12, 0.85), darker(c, 0.9)),
+                ((0.0, arm), (0.25, 1.0), (0.12, 0.62), darker(c, 0.85)),
+                ((1.0 - arm, 1.0), (0.25, 1.0), (0.12, 0.62), darker(c, 0.85)),
+            ],
         );
         let (smin, smax) = Self::local(r, facing, arm, 1.0 - arm, 0.26, 0.62, 0.44, 0.44);
-        let s = self.add_surface(Rect::new(smin[0], smin[2], smax[0], smax[2]), 0.44, class);
+        let s = self.add_surface(footprint(smin, smax), 0.44, class);
         (inst, s)
     }
 
@@ -175,43 +115,27 @@ impl Builder {
             0.03,
         );
         let inst = self.add_instance(ObjectClass::Fridge, r, true, c);
-        self.lpart(inst, r, facing, (0.0, 1.0), (0.0, 0.97), (0.0, h), c);
         let split = self.rng.range(0.55, 0.68) * h;
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (0.02, 0.98),
-            (0.97, 0.985),
-            (0.03, split - 0.01),
-            darker(c, 0.94),
-        );
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (0.02, 0.98),
-            (0.97, 0.985),
-            (split + 0.01, h - 0.03),
-            darker(c, 0.94),
-        );
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (0.85, 0.9),
-            (0.985, 1.0),
-            (split + 0.08, split + 0.5),
-            [120, 120, 125],
-        );
-        self.lpart(
-            inst,
-            r,
-            facing,
-            (0.85, 0.9),
-            (0.985, 1.0),
-            (split - 0.45, split - 0.08),
-            [120, 120, 125],
+        let (door, handle) = (darker(c, 0.94), [120, 120, 125]);
+        self.local_parts(
+            Local::new(inst, r, facing),
+            &[
+                ((0.0, 1.0), (0.0, 0.97), (0.0, h), c),
+                ((0.02, 0.98), (0.97, 0.985), (0.03, split - 0.01), door),
+                ((0.02, 0.98), (0.97, 0.985), (split + 0.01, h - 0.03), door),
+                (
+                    (0.85, 0.9),
+                    (0.985, 1.0),
+                    (split + 0.08, split + 0.5),
+                    handle,
+                ),
+                (
+                    (0.85, 0.9),
+                    (0.985, 1.0),
+                    (split - 0.45, split - 0.08),
+                    handle,
+                ),
+            ],
         );
         inst
     }

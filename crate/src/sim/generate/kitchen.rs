@@ -73,48 +73,24 @@ impl Builder {
                     let sc = jitter(&mut self.rng, [70, 70, 75], 0.15);
                     let inst = self.cabinet(Stove, r, wall, h, sc, [30, 30, 32], 1);
                     self.surfaces.pop(); // nothing stands on the burners
-                    for (a0, b0) in [(0.12, 0.2), (0.58, 0.2), (0.12, 0.58), (0.58, 0.58)] {
-                        self.lpart(
-                            inst,
-                            r,
-                            wall,
-                            (a0, a0 + 0.3),
-                            (b0, b0 + 0.3),
-                            (h, h + 0.012),
-                            [15, 15, 15],
-                        );
-                    }
-                    self.lpart(inst, r, wall, (0.0, 1.0), (0.0, 0.12), (h, h + 0.15), sc);
+                    let burners = [(0.12, 0.2), (0.58, 0.2), (0.12, 0.58), (0.58, 0.58)];
+                    let mut boxes: Vec<LocalBox> = burners
+                        .map(|(a, b)| ((a, a + 0.3), (b, b + 0.3), (h, h + 0.012), [15, 15, 15]))
+                        .to_vec();
+                    boxes.push(((0.0, 1.0), (0.0, 0.12), (h, h + 0.15), sc));
+                    self.local_parts(Local::new(inst, r, wall), &boxes);
                 }
                 KitchenSink => {
                     let inst = self.cabinet(KitchenSink, r, wall, h, body, top, 2);
                     self.surfaces.pop();
-                    self.lpart(
-                        inst,
-                        r,
-                        wall,
-                        (0.15, 0.85),
-                        (0.2, 0.8),
-                        (h, h + 0.006),
-                        [150, 160, 170],
-                    );
-                    self.lpart(
-                        inst,
-                        r,
-                        wall,
-                        (0.47, 0.53),
-                        (0.05, 0.15),
-                        (h, h + 0.3),
-                        [190, 190, 195],
-                    );
-                    self.lpart(
-                        inst,
-                        r,
-                        wall,
-                        (0.47, 0.53),
-                        (0.05, 0.35),
-                        (h + 0.25, h + 0.3),
-                        [190, 190, 195],
+                    let (basin, tap) = ([150, 160, 170], [190, 190, 195]);
+                    self.local_parts(
+                        Local::new(inst, r, wall),
+                        &[
+                            ((0.15, 0.85), (0.2, 0.8), (h, h + 0.006), basin),
+                            ((0.47, 0.53), (0.05, 0.15), (h, h + 0.3), tap),
+                            ((0.47, 0.53), (0.05, 0.35), (h + 0.25, h + 0.3), tap),
+                        ],
                     );
                 }
                 _ => {

@@ -70,54 +70,26 @@ impl Builder {
         );
         let tv = self.add_instance(
             Television,
-            Rect::new(tv_foot.0[0], tv_foot.0[2], tv_foot.1[0], tv_foot.1[2]),
+            footprint(tv_foot.0, tv_foot.1),
             false,
             [20, 20, 22],
         );
         let am = 0.5 - tvw / tw / 2.0;
-        self.lpart(
-            tv,
-            tr,
-            tv_wall,
-            (0.42, 0.58),
-            (0.25, 0.55),
-            (th, th + 0.02),
-            [30, 30, 30],
-        );
-        self.lpart(
-            tv,
-            tr,
-            tv_wall,
-            (0.47, 0.53),
-            (0.35, 0.42),
-            (th, th + 0.08),
-            [30, 30, 30],
-        );
-        self.lpart(
-            tv,
-            tr,
-            tv_wall,
-            (am, 1.0 - am),
-            (0.3, 0.42),
-            (th + 0.08, th + 0.08 + tvh),
-            [25, 25, 28],
-        );
         let screen = jitter(&mut self.rng, [40, 60, 90], 0.4);
-        self.lpart(
-            tv,
-            tr,
-            tv_wall,
-            (am + 0.02, 1.0 - am - 0.02),
-            (0.42, 0.43),
-            (th + 0.1, th + 0.06 + tvh),
-            screen,
+        let (panel, glass) = ((am, 1.0 - am), (am + 0.02, 1.0 - am - 0.02));
+        let (panel_y, glass_y) = ((th + 0.08, th + 0.08 + tvh), (th + 0.1, th + 0.06 + tvh));
+        self.local_parts(
+            Local::new(tv, tr, tv_wall),
+            &[
+                ((0.42, 0.58), (0.25, 0.55), (th, th + 0.02), [30, 30, 30]),
+                ((0.47, 0.53), (0.35, 0.42), (th, th + 0.08), [30, 30, 30]),
+                (panel, (0.3, 0.42), panel_y, [25, 25, 28]),
+                (glass, (0.42, 0.43), glass_y, screen),
+            ],
         );
-        self.surfaces[stand_surface].used.push(Rect::new(
-            tv_foot.0[0],
-            tv_foot.0[2],
-            tv_foot.1[0],
-            tv_foot.1[2],
-        ));
+        self.surfaces[stand_surface]
+            .used
+            .push(footprint(tv_foot.0, tv_foot.1));
         // Coffee table between them on a rug.
         let cw = self.rng.range(0.9, 1.3).min(sw - 0.3);
         let cd = self.rng.range(0.5, 0.65);
@@ -132,7 +104,7 @@ impl Builder {
             0.0,
             0.0,
         );
-        let cr = Rect::new(cmin[0], cmin[2], cmax[0], cmax[2]);
+        let cr = footprint(cmin, cmax);
         let mut coffee = None;
         if self.free(&cr.grown(0.4)) {
             let rug = cr.grown(self.rng.range(0.4, 0.7));
@@ -160,18 +132,11 @@ impl Builder {
         if let Some((w, r)) = self.find_against(&SIDES, shelf_w, 0.38, 0.25) {
             let c = jitter(&mut self.rng, [150, 120, 90], 0.3);
             let inst = self.cabinet(Shelf, r, w, shelf_h, c, darker(c, 0.9), 1);
-            for k in 1..3 {
-                let y = shelf_h * k as f32 / 3.0;
-                self.lpart(
-                    inst,
-                    r,
-                    w,
-                    (0.04, 0.96),
-                    (0.97, 1.0),
-                    (y - 0.02, y),
-                    darker(c, 0.7),
-                );
-            }
+            let board = |k: f32| {
+                let y = shelf_h * k / 3.0;
+                ((0.04, 0.96), (0.97, 1.0), (y - 0.02, y), darker(c, 0.7))
+            };
+            self.local_parts(Local::new(inst, r, w), &[board(1.0), board(2.0)]);
         }
         // Laptop on the coffee table (or the stand); bowl on the coffee table, stand or shelf.
         let laptop_on = coffee.unwrap_or(stand_surface);

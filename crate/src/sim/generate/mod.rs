@@ -107,6 +107,30 @@ fn snap(v: f32) -> f32 {
     (v / GRID).round() * GRID
 }
 
+/// A piece's local frame: its instance, its footprint and the side it faces. Boxes in it are
+/// fractions `a` across the width and `b` from the back (the wall side) to the front, and
+/// heights `y` in metres.
+#[derive(Clone, Copy)]
+struct Local {
+    inst: u16,
+    r: Rect,
+    facing: Side,
+}
+
+impl Local {
+    fn new(inst: u16, r: Rect, facing: Side) -> Local {
+        Local { inst, r, facing }
+    }
+}
+
+/// One box of a piece in its local frame: `(a0, a1), (b0, b1), (y0, y1)` and its colour.
+type LocalBox = ((f32, f32), (f32, f32), (f32, f32), [u8; 3]);
+
+/// The floor rectangle under a box.
+fn footprint(min: [f32; 3], max: [f32; 3]) -> Rect {
+    Rect::new(min[0], min[2], max[0], max[2])
+}
+
 impl Builder {
     fn new(id: SceneId, attempt: u32) -> Builder {
         let mut rng = Rng::derived(
@@ -240,18 +264,12 @@ impl Builder {
         });
     }
 
-    fn lpart(
-        &mut self,
-        inst: u16,
-        r: Rect,
-        facing: Side,
-        a: (f32, f32),
-        b: (f32, f32),
-        y: (f32, f32),
-        c: [u8; 3],
-    ) {
-        let (min, max) = Self::local(r, facing, a.0, a.1, b.0, b.1, y.0, y.1);
-        self.part(inst, min, max, c);
+    /// Adds each box of `boxes`, in order, as a part of `at`'s instance.
+    fn local_parts(&mut self, at: Local, boxes: &[LocalBox]) {
+        for &(a, b, y, colour) in boxes {
+            let (min, max) = Self::local(at.r, at.facing, a.0, a.1, b.0, b.1, y.0, y.1);
+            self.part(at.inst, min, max, colour);
+        }
     }
 
     fn inside(&self, r: &Rect) -> bool {

@@ -131,12 +131,7 @@ impl Builder {
         let t0 = self.rng.range(0.35, len - dw - 0.45);
         let (min, max) = self.wall_mounted(wall, t0, t0 + dw, 0.0, 2.05, 0.04);
         let c = jitter(&mut self.rng, ObjectClass::Door.map_colour(), 0.2);
-        let door = self.add_instance(
-            ObjectClass::Door,
-            Rect::new(min[0], min[2], max[0], max[2]),
-            false,
-            c,
-        );
+        let door = self.add_instance(ObjectClass::Door, footprint(min, max), false, c);
         self.part(door, min, max, c);
         let (kmin, kmax) =
             self.wall_mounted(wall, t0 + dw - 0.12, t0 + dw - 0.06, 0.95, 1.02, 0.08);
@@ -159,12 +154,7 @@ impl Builder {
         let sh = self.rng.range(0.11, 0.13);
         let (smin, smax) = self.wall_mounted(wall, s0, s1, y0, y0 + sh, 0.015);
         let sc = jitter(&mut self.rng, [240, 238, 230], 0.05);
-        let switch = self.add_instance(
-            ObjectClass::LightSwitch,
-            Rect::new(smin[0], smin[2], smax[0], smax[2]),
-            false,
-            sc,
-        );
+        let switch = self.add_instance(ObjectClass::LightSwitch, footprint(smin, smax), false, sc);
         self.part(switch, smin, smax, sc);
         let (tmin, tmax) = self.wall_mounted(
             wall,
@@ -203,12 +193,8 @@ impl Builder {
                     let y1 = self.rng.range(2.0, 2.2);
                     let (min, max) = self.wall_mounted(wall, t0, t0 + ww, y0, y1, 0.03);
                     let frame = jitter(&mut self.rng, [245, 245, 240], 0.04);
-                    let inst = self.add_instance(
-                        ObjectClass::Window,
-                        Rect::new(min[0], min[2], max[0], max[2]),
-                        false,
-                        frame,
-                    );
+                    let inst =
+                        self.add_instance(ObjectClass::Window, footprint(min, max), false, frame);
                     self.part(inst, min, max, frame);
                     let pane = jitter(&mut self.rng, [150, 200, 240], 0.1);
                     let m = 0.06;
@@ -222,12 +208,8 @@ impl Builder {
                     let hgt = self.rng.range(0.35, 0.7);
                     let (min, max) = self.wall_mounted(wall, t0, t0 + ww, y0, y0 + hgt, 0.03);
                     let frame = jitter(&mut self.rng, [90, 70, 50], 0.3);
-                    let inst = self.add_instance(
-                        ObjectClass::Painting,
-                        Rect::new(min[0], min[2], max[0], max[2]),
-                        false,
-                        frame,
-                    );
+                    let inst =
+                        self.add_instance(ObjectClass::Painting, footprint(min, max), false, frame);
                     self.part(inst, min, max, frame);
                     let art = [
                         self.rng.range(40.0, 230.0) as u8,
