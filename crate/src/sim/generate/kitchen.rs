@@ -113,24 +113,14 @@ impl Builder {
         // Toaster and coffee machine on the counter next to the fridge.
         let counter_surfaces = self.surfaces_of(&[CounterTop]);
         let near = near_fridge_surface.or_else(|| counter_surfaces.first().copied())?;
-        self.small_on(near, Toaster, Some((fridge_end.0, fridge_end.1, 0.9)))
-            .or_else(|| {
-                counter_surfaces
-                    .iter()
-                    .find_map(|&s| self.small_on(s, Toaster, None))
-            })?;
-        self.small_on(near, CoffeeMachine, Some((fridge_end.0, fridge_end.1, 1.1)))
-            .or_else(|| {
-                counter_surfaces
-                    .iter()
-                    .find_map(|&s| self.small_on(s, CoffeeMachine, None))
-            })?;
+        let (toaster_at, machine_at) = (
+            (fridge_end.0, fridge_end.1, 0.9),
+            (fridge_end.0, fridge_end.1, 1.1),
+        );
+        self.small_on_or_any(near, Toaster, Some(toaster_at), &counter_surfaces)?;
+        self.small_on_or_any(near, CoffeeMachine, Some(machine_at), &counter_surfaces)?;
         let any_counter = *self.rng.pick(&counter_surfaces);
-        self.small_on(any_counter, Microwave, None).or_else(|| {
-            counter_surfaces
-                .iter()
-                .find_map(|&s| self.small_on(s, Microwave, None))
-        })?;
+        self.small_on_or_any(any_counter, Microwave, None, &counter_surfaces)?;
         // Dining table with chairs in the free middle.
         let tw = self.rng.range(0.9, 1.5);
         let td = self.rng.range(0.7, 0.95);
@@ -185,11 +175,7 @@ impl Builder {
         // Bowl on the table or a counter; box on the floor, a counter or the table.
         let bowl_surfaces = self.surfaces_of(&[DiningTable, CounterTop]);
         let s = *self.rng.pick(&bowl_surfaces);
-        self.small_on(s, Bowl, None).or_else(|| {
-            bowl_surfaces
-                .iter()
-                .find_map(|&s| self.small_on(s, Bowl, None))
-        })?;
+        self.small_on_or_any(s, Bowl, None, &bowl_surfaces)?;
         self.place_box(&[DiningTable, CounterTop])?;
         // Garbage can on the floor near the counter's end or in a corner.
         let gs = self.rng.range(0.28, 0.38);

@@ -140,18 +140,11 @@ impl Builder {
         }
         // Laptop on the coffee table (or the stand); bowl on the coffee table, stand or shelf.
         let laptop_on = coffee.unwrap_or(stand_surface);
-        self.small_on(laptop_on, Laptop, None).or_else(|| {
-            self.surfaces_of(&[TvStand, Shelf, CoffeeTable])
-                .into_iter()
-                .find_map(|s| self.small_on(s, Laptop, None))
-        })?;
+        let laptop_surfaces = self.surfaces_of(&[TvStand, Shelf, CoffeeTable]);
+        self.small_on_or_any(laptop_on, Laptop, None, &laptop_surfaces)?;
         let bowl_surfaces = self.surfaces_of(&[CoffeeTable, TvStand, Shelf]);
         let s = *self.rng.pick(&bowl_surfaces);
-        self.small_on(s, Bowl, None).or_else(|| {
-            bowl_surfaces
-                .iter()
-                .find_map(|&s| self.small_on(s, Bowl, None))
-        })?;
+        self.small_on_or_any(s, Bowl, None, &bowl_surfaces)?;
         self.place_box(&[Shelf, TvStand, CoffeeTable])?;
         let gs = self.rng.range(0.28, 0.36);
         let g = self

@@ -16,6 +16,18 @@ impl Builder {
         Some(self.small_object(class, r, y, h))
     }
 
+    /// `class` on `first` (near `near`), else on the first of `others` that takes it anywhere.
+    pub(super) fn small_on_or_any(
+        &mut self,
+        first: usize,
+        class: ObjectClass,
+        near: Option<(f32, f32, f32)>,
+        others: &[usize],
+    ) -> Option<u16> {
+        self.small_on(first, class, near)
+            .or_else(|| others.iter().find_map(|&s| self.small_on(s, class, None)))
+    }
+
     pub(super) fn small_size(&mut self, class: ObjectClass) -> (f32, f32, f32) {
         use ObjectClass::*;
         let r = &mut self.rng;
