@@ -197,6 +197,9 @@ grep -q "<polyline" "$tables/curves.svg" || fail "the validation curves have no 
 grep -q "ours s1" "$tables/curves.svg" || fail "the validation curves do not name the smoke run"
 grep -q "| Ours (A2C) | 1 | 7540362 | " "$tables/tables.md" || { echo "tables lack the smoke run:"; cat "$tables/tables.md"; exit 1; } >&2
 grep -q "| Ours (MHA) | not run |" "$tables/tables.md" || fail "the tables do not mark MHA as not run"
+# eval's subcommand spells the same call as the older flag.
+cargo run --release --quiet --bin eval -- tables "$tables" > "$tables/tables-subcommand.md"
+cmp -s "$tables/tables.md" "$tables/tables-subcommand.md" || fail "eval tables DIR and eval --tables DIR differ"
 # The minutes chart of the update-rule comparison, from the smoke run's log.
 cargo run --release --quiet --bin eval -- --minutes-chart "$tables/minutes.png" --log "ours=$smoke/run/log.jsonl" >/dev/null
 [ -s "$tables/minutes.png" ] || fail "no minutes chart"
