@@ -55,17 +55,17 @@ enum Command {
 struct EpisodeArgs {
     /// Agent to evaluate: random (uniform over the 6 actions), oracle (shortest path, then
     /// Done) or model (a trained policy, with --weights).
-    #[arg(long, default_value = "random")]
+    #[arg(long, default_value = "random", value_parser = ["random", "oracle", "model"])]
     agent: String,
     /// Trained policy for --agent model: its manifest (.json) or weights (.bpk); the encoder is
     /// read from encoder.json/.bpk in the same folder.
     #[arg(long, value_name = "PATH")]
     weights: Option<PathBuf>,
     /// Expected model kind of --weights (refused if the weights are another model).
-    #[arg(long)]
-    model: Option<String>,
+    #[arg(long, value_parser = spatial_nav::model::ModelKind::parse)]
+    model: Option<spatial_nav::model::ModelKind>,
     /// Compute backend for --agent model (and --probe-encoder): flex or ndarray.
-    #[arg(long, default_value = "flex")]
+    #[arg(long, default_value = "flex", value_parser = ["flex", "ndarray"])]
     backend: String,
     /// Episodes run in lockstep through the policy (--agent model).
     #[arg(long, default_value_t = 25)]
@@ -75,7 +75,7 @@ struct EpisodeArgs {
     #[arg(long)]
     no_adapt: bool,
     /// Split whose fixed episodes (or scenes, with --sample) are used: val or test.
-    #[arg(long, default_value = "test")]
+    #[arg(long, default_value = "test", value_parser = ["val", "test"])]
     split: String,
     /// Evaluate the episodes of this file instead of the committed set.
     #[arg(long, value_name = "FILE")]
@@ -106,7 +106,7 @@ struct ProbeArgs {
     #[arg(long, value_name = "PATH")]
     json: Option<PathBuf>,
     /// Compute backend: flex or ndarray.
-    #[arg(long, default_value = "flex")]
+    #[arg(long, default_value = "flex", value_parser = ["flex", "ndarray"])]
     backend: String,
 }
 
@@ -288,11 +288,7 @@ fn load_model(
     let manifest = Manifest::from_json(&String::from_utf8_lossy(&read(&mp)?))
         .map_err(|e| format!("{}: {e}", mp.display()))?;
     let words = spatial_nav::words::WordVectors::builtin();
-    let expect = args
-        .model
-        .as_deref()
-        .map(spatial_nav::model::ModelKind::parse)
-        .transpose()?;
+    let expect = args.model;
     let policy = load_policy(&manifest, &read(&bp)?, expect, words.id(), device)
         .map_err(|e| format!("{}: {e}", bp.display()))?;
     let dir = path.parent().unwrap_or(std::path::Path::new("."));
@@ -447,11 +443,6 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         EpisodeSet::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?
     } else if let Some(n) = args.sample {
-        if split == Split::Train {
-            return Err(
-                "--sample draws over val or test scenes; training scenes are for training".into(),
-            );
-        }
         let ids = SceneId::all_in(split);
         let worlds = build_worlds(&ids);
         let mut rng = Rng::derived(args.seed, &[0x5a3]);
