@@ -149,7 +149,13 @@ try {
   const after = await page.evaluate(() => window.spatialNav.panels[0].views.at(-1));
   check(after.step === 2 && after.pose.heading === (before.heading + 7) % 8 && after.pose.horizon === 1,
     `RotateLeft and LookDown keys moved the agent (heading ${before.heading} -> ${after.pose.heading})`);
-  await page.keyboard.press('Enter');
+  // The on-screen buttons take the same actions as the keys.
+  await page.click('#pad button[data-action="RotateRight"]');
+  await page.click('#pad button[data-action="LookUp"]');
+  const tapped = await page.evaluate(() => window.spatialNav.panels[0].views.at(-1));
+  check(tapped.step === 4 && tapped.pose.heading === before.heading && tapped.pose.horizon === before.horizon,
+    `the on-screen right and look-up buttons moved the agent back (heading ${tapped.pose.heading})`);
+  await page.click('#pad button[data-action="Done"]');
   const stats = await page.textContent('#human-stats');
   check(/1 episode/.test(stats), `the human's score is kept ("${stats}")`);
   // Side by side with a trained agent, it takes a step for each of the human's.
@@ -172,6 +178,14 @@ try {
   const report = JSON.parse(await page.getAttribute('#eval-table', 'data-report'));
   check(report.episodes === 25 && report.agent === 'ours', `the evaluator finished 25 episodes (Success ${report.overall.success})`);
   await page.screenshot({ path: join(shots, 'evaluator.png'), fullPage: true });
+  // A phone's width (390 px): nothing sticks out sideways, human play's buttons are there.
+  await page.setViewportSize({ width: 390, height: 844 });
+  await page.click('#start');
+  const wide = await page.evaluate(() => document.documentElement.scrollWidth);
+  check(wide <= 390, `at 390 px wide the page fits without sideways scrolling (${wide} px)`);
+  check(await page.isVisible('#pad button[data-action="MoveAhead"]'), 'at 390 px the on-screen action buttons show');
+  await page.screenshot({ path: join(shots, 'phone.png'), fullPage: true });
+  await page.setViewportSize({ width: 1280, height: 1100 });
   const figures = await page.evaluate(() => {
     const median = (a) => { const t = a.slice().sort((x, y) => x - y); return t[Math.floor(t.length / 2)]; };
     const s = window.spatialNav;

@@ -143,6 +143,9 @@ function setupControls() {
   $('step').addEventListener('click', () => guard(() => { pause(); stepAll(); }));
   $('play').addEventListener('click', () => (state.playing ? pause() : guard(play)));
   document.addEventListener('keydown', onKey);
+  for (const b of document.querySelectorAll('#pad button')) {
+    b.addEventListener('click', () => humanAct(b.dataset.action));
+  }
   $('eval-run').addEventListener('click', runEvaluator);
 }
 
@@ -279,6 +282,16 @@ function onKey(e) {
   if (!action || a.agent !== 'human' || a.run === null) return;
   if (['INPUT', 'SELECT'].includes(document.activeElement?.tagName) && e.key !== 'Enter') return;
   e.preventDefault();
+  humanAct(action);
+}
+
+/// One action of the human playing agent A, from a key or an on-screen button.
+function humanAct(action) {
+  const a = state.panels[0];
+  if (a.agent !== 'human' || a.run === null) {
+    setStatus('Choose human as agent A and press Start to play yourself.');
+    return;
+  }
   guard(() => {
     if (stepPanel(a, action)) {
       // Side by side, the other agent takes one step for each of the human's.
