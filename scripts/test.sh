@@ -244,8 +244,11 @@ cargo build --release --lib --target wasm32-unknown-unknown --no-default-feature
 expected=$(cargo run --release --quiet --bin bench -- --checksum 64)
 node tests/wasm_render.mjs "${CARGO_TARGET_DIR:-target}"/wasm32-unknown-unknown/release/spatial_nav.wasm "$expected" 1
 
-step "page: wasm package (wasm-pack, +simd128)"
-scripts/build_web.sh
+step "page: the static site (wasm-pack, +simd128; scripts/build_site.sh writes dist/)"
+scripts/build_site.sh dist
+for f in index.html app.js worker.js style.css pkg/spatial_nav_bg.wasm weights/index.json weights/encoder.bpk; do
+  [ -s "dist/$f" ] || fail "the site lacks $f"
+done
 
 step "demo server: a burst of fuzzed request paths (tests/serve_fuzz.mjs)"
 node tests/serve_fuzz.mjs 400
@@ -254,7 +257,7 @@ node tests/serve_fuzz.mjs 400
 step "page in Chromium (tests/browser.mjs)"
 wait "$browser_install" || { cat target/browser-install.log; fail "installing chromium / shellcheck / playwright-core failed"; }
 
-CHROMIUM="$(command -v chromium)" node tests/browser.mjs target/browser
+CHROMIUM="$(command -v chromium)" node tests/browser.mjs target/browser dist
 
 step "shellcheck (scripts/*.sh, .ci/run)"
 shellcheck scripts/*.sh .ci/run

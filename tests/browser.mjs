@@ -2,7 +2,9 @@
 // console errors, a trained agent plays an episode to the end with its attention and map drawn,
 // two agents play side by side, human keys move the agent, the evaluator finishes a small set and
 // shows a table, and a missing weights file shows a message instead of a blank page.
-// Usage: node tests/browser.mjs [screenshot-dir]   (needs pkg/ built by scripts/build_web.sh)
+// The page is the static site (scripts/build_site.sh), served under a sub-path to prove it has
+// no absolute paths.
+// Usage: node tests/browser.mjs [screenshot-dir] [site-dir, default dist]
 import { chromium } from 'playwright-core';
 import { spawn } from 'node:child_process';
 import { mkdtempSync, mkdirSync, readFileSync, rmSync } from 'node:fs';
@@ -14,12 +16,14 @@ const root = resolve(fileURLToPath(new URL('..', import.meta.url)));
 const shots = resolve(process.argv[2] || join(root, 'target', 'browser'));
 mkdirSync(shots, { recursive: true });
 const port = 8700 + Math.floor(Math.random() * 200);
-const url = `http://127.0.0.1:${port}/`;
+const site = resolve(process.argv[3] || join(root, 'dist'));
+const url = `http://127.0.0.1:${port}/spatial-nav/`;
 
 function fail(msg) { throw new Error(msg); }
 function check(cond, msg) { if (!cond) fail(msg); console.log(`ok - ${msg}`); }
 
-const server = spawn(process.execPath, [join(root, 'scripts', 'serve.mjs'), String(port)], { stdio: ['ignore', 'pipe', 'inherit'] });
+const server = spawn(process.execPath, [join(root, 'scripts', 'serve.mjs'), String(port), '127.0.0.1', '--root', site, '--base', '/spatial-nav/'],
+  { stdio: ['ignore', 'pipe', 'inherit'] });
 await new Promise((ok, bad) => {
   server.stdout.on('data', (d) => { if (String(d).includes('http://')) ok(); });
   server.on('exit', (c) => bad(new Error(`server exited ${c}`)));
@@ -63,8 +67,29 @@ async function playToEnd(page) {
     .every((p) => p.views.at(-1)?.done), null, { timeout: 120000 });
 }
 
+// Bytes the page has transferred so far (navigation and every resource), in total and for the
+// weights alone.
+async function transferred(page) {
+  return page.evaluate(() => {
+    const entries = [...performance.getEntriesByType('navigation'), ...performance.getEntriesByType('resource')];
+    const sum = (es) => es.reduce((s, e) => s + e.transferSize, 0);
+    return { all: sum(entries), weights: sum(entries.filter((e) => e.name.endsWith('.bpk'))) };
+  });
+}
+
 try {
   const { page, errors } = await openPage();
+  // A cold load (a fresh profile): what it transfers before the default episode starts, and
+  // when its first frame is drawn.
+  const cold = await transferred(page);
+  const firstFrame = await page.evaluate(() => window.spatialNav.firstFrameMs);
+  console.log(`figures: cold load: ${(cold.all / 1e6).toFixed(1)} MB transferred before the first episode (weights ${(cold.weights / 1e6).toFixed(1)} MB); first frame drawn ${firstFrame.toFixed(0)} ms after navigation`);
+  // A reload revalidates the weights (ETag, 304) instead of downloading them again.
+  await page.reload();
+  await page.waitForSelector('body[data-ready="1"]', { timeout: 120000 });
+  const warm = await transferred(page);
+  check(cold.weights > 1e6 && warm.weights < 0.01 * cold.weights,
+    `a reload does not download the weights again (${(warm.weights / 1e3).toFixed(1)} kB against ${(cold.weights / 1e6).toFixed(1)} MB)`);
   const agents = await page.$$eval('#agent-a option', (os) => os.map((o) => o.value));
   check(['ours', 'ours-adaptive', 'baseline'].every((a) => agents.includes(a)), `trained agents offered (${agents.join(', ')})`);
   // The default: the shipped policy with spatial attention (not the baseline) that validated best.

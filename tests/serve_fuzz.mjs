@@ -1,7 +1,7 @@
 // The demo server survives any request: a burst of fuzzed request paths (traversal, bad escapes,
 // very long paths, NUL bytes, raw bytes), sent over raw sockets so that nothing is cleaned up on
-// the way; then the server must still answer, and must have served nothing from outside web/ and
-// pkg/. Usage: node tests/serve_fuzz.mjs [requests]
+// the way; then the server must still answer, and must have served nothing from outside its folder
+// (dist/, the static site) or its base path. Usage: node tests/serve_fuzz.mjs [requests]
 import { spawn } from 'node:child_process';
 import { connect } from 'node:net';
 import { readFileSync } from 'node:fs';
@@ -62,6 +62,6 @@ for (const p of paths) {
 }
 const alive = await raw('/');
 server.kill();
-if (leaked !== null) { console.error('served a file outside web/ and pkg/ for', JSON.stringify(leaked.slice(0, 200))); process.exit(1); }
+if (leaked !== null) { console.error('served a file outside the site for', JSON.stringify(leaked.slice(0, 200))); process.exit(1); }
 if (alive.status !== 200) { console.error('the server stopped answering after the burst:', alive.status); process.exit(1); }
 console.log(`serve fuzz: ${paths.length} requests, statuses ${JSON.stringify(statuses)}; still answering; nothing outside served`);

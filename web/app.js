@@ -15,7 +15,7 @@ const MAP_PX_PER_M = 52;
 const state = {
   nav: null, catalog: null, episodes: {}, policies: [], panels: [], playing: false, timer: null,
   human: { episodes: 0, successes: 0, splSum: 0 }, stepTimes: [], updateTimes: [], weightErrors: [],
-  wasm: null, controls: null,
+  wasm: null, controls: null, firstFrameMs: undefined,
 };
 window.spatialNav = state; // for the browser test and for curious researchers
 
@@ -324,6 +324,8 @@ function drawPanel(p) {
   const ctx = p.view.getContext('2d');
   const frame = state.nav.frame(p.run, VIEW);
   ctx.putImageData(new ImageData(frame.data, frame.width, frame.height), 0, 0);
+  // When the first frame showed, in ms since navigation (the browser test prints it).
+  state.firstFrameMs ??= performance.now();
   const v = p.views.at(-1);
   const last = [...p.views].reverse().find((x) => x.maps);
   p.range.textContent = '';
