@@ -242,6 +242,11 @@ try {
       ? r.fulfill({ status: 404, body: 'gone' })
       : r.fulfill({ status: 200, body: Buffer.alloc(4096, 7) })),
   });
+  // The two agents' weights load when they are first chosen.
+  for (const agent of ['ours', 'baseline']) {
+    await broken.page.selectOption('#agent-a', agent);
+    await broken.page.waitForFunction((a) => document.getElementById('errors').textContent.includes(`'${a}'`), agent, { timeout: 60000 });
+  }
   const msg = await broken.page.textContent('#errors');
   check(/'ours'/.test(msg) && /404/.test(msg), 'a missing weights file is reported');
   check(/'baseline'/.test(msg) && /corrupt or truncated|SHA-256/.test(msg), 'a corrupt weights file is reported');
@@ -255,6 +260,23 @@ try {
   check(steps === 2, 'and plays with them');
   await broken.page.screenshot({ path: join(shots, 'missing_weights.png') });
 
+  // A download that stops halfway (the server promises the whole length, then sends half):
+  // a message naming the agent, and no progress bar left behind.
+  const halfway = await openPage({
+    pattern: /weights\/ours\.bpk$/,
+    handler: async (r) => {
+      const real = await r.fetch();
+      const body = await real.body();
+      return r.fulfill({ status: 200, headers: { ...real.headers(), 'content-length': String(body.length) }, body: body.subarray(0, body.length >> 1) });
+    },
+  });
+  await halfway.page.selectOption('#agent-a', 'ours');
+  await halfway.page.waitForFunction(() => document.getElementById('errors').textContent.includes("'ours'"), null, { timeout: 60000 });
+  check(await halfway.page.evaluate(() => document.getElementById('download').hidden), 'a download that stops halfway leaves no progress bar behind');
+  console.log(`  message: ${(await halfway.page.textContent('#errors')).trim()}`);
+  check(halfway.errors.length === 0, 'and throws nothing to the console');
+  await halfway.page.close();
+
   // A manifest of the wrong shape, a burnpack cut mid-tensor, then bad numbers in the boxes:
   // each gives a message, nothing throws, and the page still plays.
   const odd = await openPage({
@@ -266,6 +288,8 @@ try {
       return r.fulfill({ response: real, body: body.subarray(0, Math.floor(body.length / 2)) });
     },
   });
+  await odd.page.selectOption('#agent-a', 'baseline');
+  await odd.page.waitForFunction(() => document.getElementById('errors').textContent.includes("'baseline'"), null, { timeout: 60000 });
   const oddMsg = await odd.page.textContent('#errors');
   check(/'ours'/.test(oddMsg) && /manifest/.test(oddMsg), 'a manifest of the wrong shape is reported');
   check(/'baseline'/.test(oddMsg) && /corrupt or truncated/.test(oddMsg), 'a burnpack cut mid-tensor is reported');

@@ -32,21 +32,47 @@ async function fetchOk(url) {
   if (!r.ok) throw new Error(`${url}: HTTP ${r.status}`);
   return r;
 }
-async function loadPair(base) {
-  const [m, b] = await Promise.all([fetchOk(`${base}.json`), fetchOk(`${base}.bpk`)]);
-  return [await m.text(), new Uint8Array(await b.arrayBuffer())];
+/// A download's bytes; over 1 MB with a progress bar under the status line. A download that
+/// stops halfway throws, so its caller says so instead of leaving the bar stuck.
+async function download(url, what) {
+  const r = await fetchOk(url);
+  const total = Number(r.headers.get('content-length')) || 0;
+  if (!r.body || total <= 1e6) return new Uint8Array(await r.arrayBuffer());
+  const bar = $('download');
+  bar.hidden = false;
+  $('download-label').textContent = `downloading ${what} (${(total / 1e6).toFixed(1)} MB)`;
+  $('download-progress').value = 0;
+  try {
+    const bytes = new Uint8Array(total);
+    const reader = r.body.getReader();
+    let received = 0;
+    for (;;) {
+      const { done, value } = await reader.read();
+      if (done) break;
+      if (received + value.length > total) throw new Error(`${url}: more bytes than its ${total}`);
+      bytes.set(value, received);
+      received += value.length;
+      $('download-progress').value = received / total;
+    }
+    if (received !== total) throw new Error(`${url}: the download stopped at ${received} of ${total} bytes`);
+    return bytes;
+  } finally {
+    bar.hidden = true;
+  }
 }
 
+// The agents on offer are the policies the weights folder lists (train --out adds each one),
+// described from their manifests. Only the default agent's weights load with the page; any
+// other's load when it is first chosen (ensurePolicy).
 async function loadWeights() {
   try {
-    const [m, b] = await loadPair('weights/encoder');
-    state.nav.loadEncoder(m, b);
+    const m = await (await fetchOk('weights/encoder.json')).text();
+    state.nav.loadEncoder(m, await download('weights/encoder.bpk', 'the encoder'));
   } catch (e) {
     state.weightErrors.push(`encoder: ${e.message}`);
     showError(`Could not load the encoder weights (${e.message}). Trained agents are unavailable; random, oracle and human play still work.`);
     return;
   }
-  // The agents on offer are the policies the weights folder lists (train --out adds each one).
   let names = [];
   try {
     const index = await (await fetchOk('weights/index.json')).json();
@@ -60,13 +86,53 @@ async function loadWeights() {
   }
   for (const name of names) {
     try {
-      const [m, b] = await loadPair(`weights/${name}`);
-      state.policies.push(JSON.parse(state.nav.loadPolicy(m, b)));
+      const manifest = await (await fetchOk(`weights/${name}.json`)).text();
+      state.policies.push({ ...JSON.parse(state.nav.describePolicy(manifest)), file: name, manifest, loaded: false });
     } catch (e) {
       state.weightErrors.push(`${name}: ${e.message}`);
       showError(`Could not load the '${name}' weights (${e.message}); that agent is unavailable.`);
     }
   }
+  state.policies.sort((p, q) => (p.name < q.name ? -1 : 1));
+  // The default agent's weights; one that fails to load leaves the list, and the next default
+  // is tried (random needs none).
+  while (!(await ensurePolicy(defaultAgent())));
+}
+
+/// Loads a listed policy's weights the first time it is needed. False, with a message, when
+/// they cannot be loaded; the agent is then no longer offered.
+async function ensurePolicy(name) {
+  const p = state.policies.find((q) => q.name === name);
+  if (!p) return true; // random, oracle, human
+  p.loading ??= (async () => {
+    try {
+      state.nav.loadPolicy(p.manifest, await download(`weights/${p.file}.bpk`, `the ${name} weights`));
+      p.loaded = true;
+    } catch (e) {
+      state.weightErrors.push(`${name}: ${e.message}`);
+      showError(`Could not load the '${name}' weights (${e.message}); that agent is unavailable.`);
+      state.policies = state.policies.filter((q) => q !== p);
+      if (state.catalog) fillAgentSelects();
+    }
+    return p.loaded;
+  })();
+  return p.loading;
+}
+
+/// The chosen agents' weights, loaded before they play: Start, Play and Step wait meanwhile.
+async function loadChosen() {
+  const c = state.controls;
+  const wanted = c.sideBySide ? c.agents : c.agents.slice(0, 1);
+  if (wanted.every((a) => state.policies.find((p) => p.name === a)?.loaded ?? true)) return;
+  pause();
+  for (const id of ['start', 'play', 'step']) $(id).disabled = true;
+  setStatus('Loading the chosen agent…');
+  await Promise.all(wanted.map(ensurePolicy));
+  $('start').disabled = false;
+  const human = state.controls.agents[0] === 'human';
+  $('play').disabled = human;
+  $('step').disabled = human;
+  setStatus('Ready: press Start.');
 }
 
 /// The page's default agent: the loaded policy with spatial attention that validated best.
@@ -96,6 +162,20 @@ function readControls() {
   };
 }
 
+/// The agent lists: the listed policies, then random, oracle and human (A only).
+function fillAgentSelects() {
+  const agents = [...state.policies.map((p) => p.name), 'random', 'oracle', 'human'];
+  const label = (a) => {
+    const p = state.policies.find((q) => q.name === a);
+    return p ? `${a} (${(p.parameters / 1e6).toFixed(2)}M params, ${p.training_episodes} episodes)` : a;
+  };
+  const others = agents.filter((a) => a !== 'human');
+  fillSelect($('agent-a'), agents, agents.map(label));
+  fillSelect($('agent-b'), others, others.map(label));
+  fillSelect($('eval-agent'), others, others.map(label));
+  readControls();
+}
+
 function setupControls() {
   document.addEventListener('input', readControls, true);
   document.addEventListener('change', readControls, true);
@@ -111,24 +191,17 @@ function setupControls() {
   $('room').addEventListener('change', roomChanged);
   readControls();
   roomChanged();
-  const agents = JSON.parse(state.nav.agents());
-  const label = (a) => {
-    const p = state.policies.find((q) => q.name === a);
-    return p ? `${a} (${(p.parameters / 1e6).toFixed(2)}M params, ${p.training_episodes} episodes)` : a;
-  };
+  fillAgentSelects();
   const first = defaultAgent();
-  fillSelect($('agent-a'), agents, agents.map(label));
   $('agent-a').value = first;
-  const others = agents.filter((a) => a !== 'human');
-  fillSelect($('agent-b'), others, others.map(label));
   // Side by side compares the default agent with another trained one, else with random.
   const rival = state.policies.map((p) => p.name).find((n) => n !== first);
   $('agent-b').value = rival ?? 'random';
-  fillSelect($('eval-agent'), others, others.map(label));
   $('eval-agent').value = first;
   readControls();
   $('speed').addEventListener('input', () => { $('speed-label').textContent = state.controls.speed; });
   $('side-by-side').addEventListener('change', () => { $('panel-b').hidden = !state.controls.sideBySide; });
+  for (const id of ['agent-a', 'agent-b', 'side-by-side']) $(id).addEventListener('change', () => loadChosen());
   const describe = () => {
     const eps = state.episodes[state.controls.split];
     const i = Number(state.controls.episodeIndex);
@@ -520,7 +593,7 @@ async function main() {
   for (const split of ['test', 'val']) state.episodes[split] = JSON.parse(state.nav.episodes(split));
   state.panels = [makePanel($('panel-a')), makePanel($('panel-b'))];
   setupControls();
-  const loaded = state.policies.map((p) => p.name).join(', ') || 'no trained agents';
+  const loaded = state.policies.map((p) => p.name).join(', ') || 'no trained agents';  // on offer
   $('start').disabled = false;
   document.body.dataset.ready = '1';
   // The default episode plays by itself, so the attention moves before the visitor does

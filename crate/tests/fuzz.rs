@@ -470,6 +470,7 @@ enum Call {
     Evaluate(String, String, usize),
     LoadEncoder(String, Vec<u8>),
     LoadPolicy(String, Vec<u8>),
+    DescribePolicy(String),
 }
 
 fn index() -> impl Strategy<Value = usize> {
@@ -512,7 +513,8 @@ fn call() -> impl Strategy<Value = Call> {
         2 => (run_id(), proptest::option::of(run_id()), any::<f32>()).prop_map(|(r, o, px)| Call::Map(r, o, px)),
         1 => (name(), name(), 0usize..3).prop_map(|(a, s, n)| Call::Evaluate(a, s, n)),
         1 => (manifest.clone(), bytes.clone()).prop_map(|(m, b)| Call::LoadEncoder(m, b)),
-        1 => (manifest, bytes).prop_map(|(m, b)| Call::LoadPolicy(m, b)),
+        1 => (manifest.clone(), bytes).prop_map(|(m, b)| Call::LoadPolicy(m, b)),
+        1 => manifest.prop_map(Call::DescribePolicy),
     ]
 }
 
@@ -572,6 +574,7 @@ fn fuzz_page_api() {
                     Call::Evaluate(a, s, n) => app.evaluate(a, s, Some(*n), |_, _| {}).map(|_| ()),
                     Call::LoadEncoder(m, b) => app.load_encoder(m, b).map(|_| ()),
                     Call::LoadPolicy(m, b) => app.load_policy(m, b).map(|_| ()),
+                    Call::DescribePolicy(m) => app.describe_policy(m).map(|_| ()),
                 };
                 match result {
                     Ok(()) => ok += 1,

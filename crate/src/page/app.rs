@@ -36,7 +36,7 @@ struct LoadedPolicy {
     info: PolicyInfo,
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PolicyInfo {
     pub name: String,
     pub parameters: usize,
@@ -104,6 +104,23 @@ impl App {
         }
         self.encoder_sha256 = Some(m.sha256.clone());
         Ok(m.sha256)
+    }
+
+    /// What a policy's manifest says, without its weights: what the page lists and chooses its
+    /// default by before it downloads any policy's bytes.
+    pub fn describe_policy(&self, manifest: &str) -> Result<PolicyInfo, String> {
+        let m = Manifest::from_json(manifest).map_err(|e| format!("policy manifest: {e}"))?;
+        let config = m
+            .model
+            .as_ref()
+            .ok_or("policy manifest: no model (is this an encoder's manifest?)")?;
+        Ok(PolicyInfo {
+            name: config.name(),
+            parameters: m.parameters,
+            training_episodes: m.training_episodes,
+            best_val_success: m.best_val_success,
+            attention: config.kind.has_spatial_attention(),
+        })
     }
 
     /// Loads a policy; the encoder must be loaded first and be the one it was trained on.
@@ -498,5 +515,38 @@ impl App {
             "rooms": rooms,
             "actions": Action::ALL.iter().map(|a| a.name()).collect::<Vec<_>>(),
         })
+    }
+}
+
+#[cfg(all(test, not(target_arch = "wasm32")))]
+mod tests {
+    use super::*;
+
+    fn shipped(file: &str) -> Vec<u8> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
+        std::fs::read(dir.join(file)).unwrap()
+    }
+
+    #[test]
+    fn a_manifest_describes_its_policy_as_loading_it_does() {
+        let mut app = App::new();
+        let text = |file: &str| String::from_utf8(shipped(file)).unwrap();
+        app.load_encoder(&text("encoder.json"), &shipped("encoder.bpk"))
+            .unwrap();
+        let index: serde_json::Value = serde_json::from_str(&text("index.json")).unwrap();
+        let names = index["policies"].as_array().unwrap();
+        assert!(!names.is_empty());
+        for name in names {
+            let name = name.as_str().unwrap();
+            let manifest = text(&format!("{name}.json"));
+            let described = app.describe_policy(&manifest).unwrap();
+            let loaded = app
+                .load_policy(&manifest, &shipped(&format!("{name}.bpk")))
+                .unwrap();
+            assert_eq!(described, loaded, "{name}");
+        }
+        let err = app.describe_policy(&text("encoder.json")).unwrap_err();
+        assert!(err.contains("no model"), "{err}");
+        assert!(app.describe_policy("{}").is_err());
     }
 }

@@ -60,11 +60,22 @@ impl Navigator {
         self.app.load_encoder(manifest, bytes).map_err(js_err)
     }
 
-    /// Loads a policy; returns `{name, parameters, training_episodes, best_val_success}` JSON.
+    /// Loads a policy; returns `{name, parameters, training_episodes, best_val_success,
+    /// attention}` JSON.
     #[wasm_bindgen(js_name = loadPolicy)]
     pub fn load_policy(&mut self, manifest: &str, bytes: &[u8]) -> Result<String, JsError> {
         self.app
             .load_policy(manifest, bytes)
+            .map(|i| json(&i))
+            .map_err(js_err)
+    }
+
+    /// What a policy's manifest (JSON text) says, without loading its weights: the same JSON as
+    /// `loadPolicy` returns.
+    #[wasm_bindgen(js_name = describePolicy)]
+    pub fn describe_policy(&self, manifest: &str) -> Result<String, JsError> {
+        self.app
+            .describe_policy(manifest)
             .map(|i| json(&i))
             .map_err(js_err)
     }
