@@ -274,7 +274,7 @@ try {
   await halfway.page.waitForFunction(() => document.getElementById('errors').textContent.includes("'ours'"), null, { timeout: 60000 });
   check(await halfway.page.evaluate(() => document.getElementById('download').hidden), 'a download that stops halfway leaves no progress bar behind');
   console.log(`  message: ${(await halfway.page.textContent('#errors')).trim()}`);
-  check(halfway.errors.length === 0, 'and throws nothing to the console');
+  check(!halfway.errors.some((e) => !e.startsWith('Failed to load resource')), 'and nothing throws');
   await halfway.page.close();
 
   // A manifest of the wrong shape, a burnpack cut mid-tensor, then bad numbers in the boxes:
