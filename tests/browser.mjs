@@ -285,7 +285,8 @@ try {
       if (r.request().url().endsWith('ours.json')) return r.fulfill({ status: 200, body: '{"hello": "world"}' });
       const real = await r.fetch();
       const body = await real.body();
-      return r.fulfill({ response: real, body: body.subarray(0, Math.floor(body.length / 2)) });
+      // Whole as a download (its length says half), cut as a burnpack.
+      return r.fulfill({ status: 200, contentType: 'application/octet-stream', body: body.subarray(0, Math.floor(body.length / 2)) });
     },
   });
   await odd.page.selectOption('#agent-a', 'baseline');
