@@ -66,7 +66,7 @@ cargo clippy --release --target wasm32-unknown-unknown --no-default-features --f
 
 # The page's API under Node (the wasm32 test binary, crate/tests/web_node.rs): it takes the native
 # actions on 50 test episodes, refuses bad input, and its evaluator gives the native report on all
-# 1000. It is CI's longest test (7 minutes on one core since the evaluator refills finished slots, 17 before), so it starts as early as it can and runs
+# 1000. It is CI's longest test (under 6 minutes on one core with the SIMD kernels, 17 without), so it starts as early as it can and runs
 # in the background on one core while the steps after it use the other.
 step "page API under Node: native fixture, wasm test build, started in the background"
 scripts/wasm_tools.sh
