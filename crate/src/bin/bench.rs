@@ -41,8 +41,8 @@ struct Args {
     seconds: f64,
     /// Also measure the learning figures (A2C update, end-to-end training, policy step) on
     /// these backends, comma-separated (flex, ndarray); empty to skip.
-    #[arg(long, default_value = "flex,ndarray")]
-    backends: String,
+    #[arg(long, default_value = "flex,ndarray", value_parser = parse_backends)]
+    backends: Backends,
     /// Model for the learning figures.
     #[arg(long, default_value = "ours", value_parser = ModelKind::parse)]
     model: ModelKind,
@@ -411,6 +411,27 @@ fn learning_figures(
     figures
 }
 
+/// `--backends`: the comma-separated backends, each flex or ndarray (none: skip).
+#[derive(Clone, Debug)]
+struct Backends(Vec<String>);
+
+fn parse_backends(s: &str) -> Result<Backends, String> {
+    let names: Vec<String> = s
+        .split(',')
+        .filter(|b| !b.is_empty())
+        .map(String::from)
+        .collect();
+    match names
+        .iter()
+        .find(|b| !["flex", "ndarray"].contains(&b.as_str()))
+    {
+        Some(bad) => Err(format!(
+            "unknown backend '{bad}' (expected flex or ndarray)"
+        )),
+        None => Ok(Backends(names)),
+    }
+}
+
 fn main() {
     let args = Args::parse();
     if let Some(count) = args.checksum {
@@ -511,7 +532,7 @@ fn main() {
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
         .collect();
-    for backend in args.backends.split(',').filter(|b| !b.is_empty()) {
+    for backend in &args.backends.0 {
         for (name, value) in learning_figures(backend, args.model, &worlds, &ids) {
             eprintln!("{name} {value:.2}");
             figures.insert(name, value);

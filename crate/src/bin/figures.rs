@@ -23,7 +23,7 @@ struct Args {
     #[arg(long, default_value = "docs/figures")]
     out: PathBuf,
     /// Split whose fixed episodes are played: val or test.
-    #[arg(long, default_value = "test")]
+    #[arg(long, default_value = "test", value_parser = ["val", "test"])]
     split: String,
     /// Play every K-th episode of the split (1 = all 1000; the set is ordered by room and scene,
     /// so any K keeps every room and scene).
