@@ -247,6 +247,8 @@ try {
     await broken.page.selectOption('#agent-a', agent);
     await broken.page.waitForFunction((a) => document.getElementById('errors').textContent.includes(`'${a}'`), agent, { timeout: 60000 });
   }
+  const fallback = await broken.page.$eval('#agent-a', (sel) => sel.value);
+  check(fallback === best, `agent A falls back to an agent that can play (${fallback})`);
   const msg = await broken.page.textContent('#errors');
   check(/'ours'/.test(msg) && /404/.test(msg), 'a missing weights file is reported');
   check(/'baseline'/.test(msg) && /corrupt or truncated|SHA-256/.test(msg), 'a corrupt weights file is reported');

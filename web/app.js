@@ -112,7 +112,16 @@ async function ensurePolicy(name) {
       state.weightErrors.push(`${name}: ${e.message}`);
       showError(`Could not load the '${name}' weights (${e.message}); that agent is unavailable.`);
       state.policies = state.policies.filter((q) => q !== p);
-      if (state.catalog) fillAgentSelects();
+      if (state.catalog) {
+        // The agent that failed leaves the lists; a panel that had chosen it gets one that can play.
+        fillAgentSelects();
+        const playable = state.policies.find((q) => q.loaded)?.name ?? 'random';
+        for (const id of ['agent-a', 'agent-b']) {
+          const chosen = state.policies.find((q) => q.name === $(id).value);
+          if (chosen && !chosen.loaded && !chosen.loading) $(id).value = playable;
+        }
+        readControls();
+      }
     }
     return p.loaded;
   })();
