@@ -39,6 +39,14 @@ pub(crate) mod testutil {
     use rayon::prelude::*;
     use std::sync::{Arc, OnceLock};
 
+    /// A shipped weights file, `web/weights/<file>`.
+    pub fn shipped_file(file: &str) -> Vec<u8> {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../web/weights")
+            .join(file);
+        std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    }
+
     pub fn worlds(split: Split) -> &'static [Arc<World>] {
         static SETS: [OnceLock<Vec<Arc<World>>>; 3] =
             [OnceLock::new(), OnceLock::new(), OnceLock::new()];

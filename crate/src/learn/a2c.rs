@@ -712,10 +712,9 @@ mod tests {
     }
 
     fn shipped_encoder(device: &Device) -> Encoder {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
-        let m = Manifest::from_json(&std::fs::read_to_string(dir.join("encoder.json")).unwrap())
-            .unwrap();
-        load_encoder(&m, &std::fs::read(dir.join("encoder.bpk")).unwrap(), device).unwrap()
+        let json = crate::testutil::shipped_file("encoder.json");
+        let m = Manifest::from_json(std::str::from_utf8(&json).unwrap()).unwrap();
+        load_encoder(&m, &crate::testutil::shipped_file("encoder.bpk"), device).unwrap()
     }
 
     /// Every float parameter's id and values, in visiting order.

@@ -521,11 +521,7 @@ impl App {
 #[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
-
-    fn shipped(file: &str) -> Vec<u8> {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
-        std::fs::read(dir.join(file)).unwrap()
-    }
+    use crate::testutil::shipped_file as shipped;
 
     #[test]
     fn a_manifest_describes_its_policy_as_loading_it_does() {

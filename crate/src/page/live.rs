@@ -329,16 +329,14 @@ mod tests {
     use crate::episodes::fixed_set;
     use crate::rollout::run_policy_episodes;
     use crate::scene::{SceneId, Split};
+    use crate::testutil::shipped_file;
     use burn::prelude::*;
     use std::collections::HashMap;
 
     fn shipped(name: &str) -> (Manifest, Vec<u8>) {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
-        let m = Manifest::from_json(
-            &std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap(),
-        )
-        .unwrap();
-        (m, std::fs::read(dir.join(format!("{name}.bpk"))).unwrap())
+        let json = shipped_file(&format!("{name}.json"));
+        let m = Manifest::from_json(std::str::from_utf8(&json).unwrap()).unwrap();
+        (m, shipped_file(&format!("{name}.bpk")))
     }
 
     /// Every `step`-th fixed test episode, its worlds, and a feature cache of the shipped encoder.
