@@ -138,10 +138,16 @@ async function loadChosen() {
   setStatus('Loading the chosen agent…');
   await Promise.all(wanted.map(ensurePolicy));
   $('start').disabled = false;
+  enablePlay();
+  setStatus('Ready: press Start.');
+}
+
+/// Play and Step drive agent A; a human plays with the keys or the on-screen buttons instead.
+function enablePlay() {
   const human = state.controls.agents[0] === 'human';
   $('play').disabled = human;
   $('step').disabled = human;
-  setStatus('Ready: press Start.');
+  return human;
 }
 
 /// The page's default agent: the loaded policy with spatial attention that validated best.
@@ -301,9 +307,7 @@ function startEpisode() {
   });
   $('map-a-label').textContent = `A: ${agents[0]}`;
   $('map-b-label').textContent = c.sideBySide ? `B: ${agents[1]}` : 'B: —';
-  const human = agents[0] === 'human';
-  $('play').disabled = human;
-  $('step').disabled = human;
+  const human = enablePlay();
   drawAll();
   setStatus(human ? 'Your turn: use the arrow keys, PageUp/PageDown and Enter.' : 'Ready: press Play or Step.');
   if (human) document.activeElement?.blur();
@@ -602,14 +606,14 @@ async function main() {
   for (const split of ['test', 'val']) state.episodes[split] = JSON.parse(state.nav.episodes(split));
   state.panels = [makePanel($('panel-a')), makePanel($('panel-b'))];
   setupControls();
-  const loaded = state.policies.map((p) => p.name).join(', ') || 'no trained agents';  // on offer
+  const offered = state.policies.map((p) => p.name).join(', ') || 'no trained agents';
   $('start').disabled = false;
   document.body.dataset.ready = '1';
   // The default episode plays by itself, so the attention moves before the visitor does
   // anything; Pause (or any control) stops it.
   guard(() => { startEpisode(); play(); });
   const c = state.controls;
-  setStatus(`Ready (${loaded}): ${c.agents[0]} plays ${c.split} episode ${c.episodeIndex}. Pause, or choose another episode and press Start.`);
+  setStatus(`Ready (${offered}): ${c.agents[0]} plays ${c.split} episode ${c.episodeIndex}. Pause, or choose another episode and press Start.`);
 }
 
 main();
