@@ -47,6 +47,15 @@ pub(crate) mod testutil {
         std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
     }
 
+    /// A shipped artifact, `web/weights/<name>.json` read as its manifest and `<name>.bpk`.
+    #[cfg(feature = "learn")]
+    pub fn shipped(name: &str) -> (crate::artifacts::Manifest, Vec<u8>) {
+        let json = shipped_file(&format!("{name}.json"));
+        let manifest = crate::artifacts::Manifest::from_json(std::str::from_utf8(&json).unwrap())
+            .unwrap_or_else(|e| panic!("web/weights/{name}.json: {e}"));
+        (manifest, shipped_file(&format!("{name}.bpk")))
+    }
+
     pub fn worlds(split: Split) -> &'static [Arc<World>] {
         static SETS: [OnceLock<Vec<Arc<World>>>; 3] =
             [OnceLock::new(), OnceLock::new(), OnceLock::new()];

@@ -563,7 +563,7 @@ mod tests {
     use super::*;
     use crate::agents::episode_seed;
     use crate::agents::{run_episode, RandomAgent};
-    use crate::artifacts::{load_encoder, Manifest};
+    use crate::artifacts::load_encoder;
     use crate::encoder::Encoder;
     use crate::episodes::scene_episodes;
     use crate::model::{ModelConfig, ModelKind};
@@ -712,9 +712,8 @@ mod tests {
     }
 
     fn shipped_encoder(device: &Device) -> Encoder {
-        let json = crate::testutil::shipped_file("encoder.json");
-        let m = Manifest::from_json(std::str::from_utf8(&json).unwrap()).unwrap();
-        load_encoder(&m, &crate::testutil::shipped_file("encoder.bpk"), device).unwrap()
+        let (m, bytes) = crate::testutil::shipped("encoder");
+        load_encoder(&m, &bytes, device).unwrap()
     }
 
     /// Every float parameter's id and values, in visiting order.

@@ -325,19 +325,13 @@ fn maps_view(m: &crate::model::AttentionMaps) -> MapsView {
 mod tests {
     use super::*;
     use crate::agents::episode_seed;
-    use crate::artifacts::{load_encoder, load_policy, Manifest};
+    use crate::artifacts::{load_encoder, load_policy};
     use crate::episodes::fixed_set;
     use crate::rollout::run_policy_episodes;
     use crate::scene::{SceneId, Split};
-    use crate::testutil::shipped_file;
+    use crate::testutil::shipped;
     use burn::prelude::*;
     use std::collections::HashMap;
-
-    fn shipped(name: &str) -> (Manifest, Vec<u8>) {
-        let json = shipped_file(&format!("{name}.json"));
-        let m = Manifest::from_json(std::str::from_utf8(&json).unwrap()).unwrap();
-        (m, shipped_file(&format!("{name}.bpk")))
-    }
 
     /// Every `step`-th fixed test episode, its worlds, and a feature cache of the shipped encoder.
     fn test_episodes(
