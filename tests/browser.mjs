@@ -96,8 +96,9 @@ try {
   const shipped = JSON.parse(readFileSync(join(root, 'web', 'weights', 'index.json'), 'utf8')).policies
     .map((name) => ({ name, m: JSON.parse(readFileSync(join(root, 'web', 'weights', `${name}.json`), 'utf8')) }));
   const best = shipped.filter((w) => w.m.model.kind !== 'baseline')
-    .sort((p, q) => q.m.best_val_success - p.m.best_val_success)[0].name;
-  check(await page.$eval('#agent-a', (s) => s.value) === best, `the default agent is ${best}, the best-validated agent with attention`);
+    .sort((p, q) => q.m.best_val_success - p.m.best_val_success || !!q.m.quantisation - !!p.m.quantisation)[0].name;
+  check(await page.$eval('#agent-a', (s) => s.value) === best, `the default agent is ${best}, the best-validated agent with attention (int8 when it is shipped so)`);
+  check(cold.all <= 16e6, `the page transfers at most 16 MB before the first episode (${(cold.all / 1e6).toFixed(1)} MB)`);
   // On load the default episode plays by itself, attention included; Start was disabled until then.
   await page.waitForFunction(() => window.spatialNav.panels[0].views.length > 3, null, { timeout: 60000 });
   const auto = await page.evaluate(() => window.spatialNav.panels[0].views);
@@ -202,6 +203,11 @@ try {
   await page.waitForSelector('#eval-table table', { timeout: 300000 });
   const report = JSON.parse(await page.getAttribute('#eval-table', 'data-report'));
   check(report.episodes === 25 && report.agent === 'ours', `the evaluator finished 25 episodes (Success ${report.overall.success})`);
+  // Its workers' shares, joined, give the report one evaluation of the whole set gives.
+  const workers = Number(await page.getAttribute('#eval-table', 'data-workers'));
+  const whole = await page.evaluate(() => window.spatialNav.nav.evaluate('ours', 'test', 25, () => {}));
+  check(JSON.stringify(JSON.parse(whole)) === JSON.stringify(report),
+    `the ${workers} evaluator workers' shares join into the single-pass report`);
   await page.screenshot({ path: join(shots, 'evaluator.png'), fullPage: true });
   // A phone's width (390 px): nothing sticks out sideways, human play's buttons are there.
   await page.setViewportSize({ width: 390, height: 844 });
@@ -224,7 +230,7 @@ try {
     await page.click('#eval-run');
     await page.waitForFunction(() => document.querySelector('#eval-table')?.dataset.report?.includes('"episodes": 1000'), null, { timeout: 1800000 });
     const full = JSON.parse(await page.getAttribute('#eval-table', 'data-report'));
-    console.log(`full in-browser test evaluation: ${((Date.now() - t) / 1000).toFixed(1)} s, ${full.episodes} episodes, SPL ${full.overall.spl}, Success ${full.overall.success}; worker wasm memory ${(Number(await page.getAttribute('#eval-table', 'data-memory')) / 2 ** 20).toFixed(1)} MiB`);
+    console.log(`full in-browser test evaluation: ${((Date.now() - t) / 1000).toFixed(1)} s with ${await page.getAttribute('#eval-table', 'data-workers')} workers, ${full.episodes} episodes, SPL ${full.overall.spl}, Success ${full.overall.success}; worker wasm memory ${(Number(await page.getAttribute('#eval-table', 'data-memory')) / 2 ** 20).toFixed(1)} MiB`);
     if (process.env.NATIVE_FULL_REPORT) {
       const native = JSON.parse(readFileSync(process.env.NATIVE_FULL_REPORT, 'utf8'));
       check(JSON.stringify(native.overall) === JSON.stringify(full.overall) && JSON.stringify(native.by_room) === JSON.stringify(full.by_room),

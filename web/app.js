@@ -150,10 +150,12 @@ function enablePlay() {
   return human;
 }
 
-/// The page's default agent: the loaded policy with spatial attention that validated best.
+/// The page's default agent: the listed policy with spatial attention that validated best, and
+/// of two such (the same policy stored as f32 and as int8) the int8 one: it downloads a quarter
+/// of the bytes, and the evaluator scores it as native `eval` does.
 function defaultAgent() {
   const attending = state.policies.filter((p) => p.attention);
-  attending.sort((p, q) => (q.best_val_success ?? -1) - (p.best_val_success ?? -1));
+  attending.sort((p, q) => (q.best_val_success ?? -1) - (p.best_val_success ?? -1) || q.int8 - p.int8);
   return attending[0]?.name ?? state.policies[0]?.name ?? 'random';
 }
 
@@ -209,8 +211,11 @@ function setupControls() {
   fillAgentSelects();
   const first = defaultAgent();
   $('agent-a').value = first;
-  // Side by side compares the default agent with another trained one, else with random.
-  const rival = state.policies.map((p) => p.name).find((n) => n !== first);
+  // Side by side compares the default agent with another trained model (its int8 weights when
+  // shipped, the lighter download), else with random.
+  const model = (n) => n.replace(/-int8$/, '');
+  const others = state.policies.filter((p) => model(p.name) !== model(first));
+  const rival = (others.find((p) => p.int8) ?? others[0])?.name;
   $('agent-b').value = rival ?? 'random';
   $('eval-agent').value = first;
   readControls();
@@ -547,37 +552,60 @@ function drawMap() {
 
 // ---- evaluator ----
 
-let worker = null;
+// One worker per core (at most four; each holds its own copy of the weights), each playing a
+// contiguous share of the episodes; their outcomes, joined in order, give the whole set's report.
+const workers = [];
 function runEvaluator() {
   const { agent, split, limit: rawLimit } = state.controls.evaluation;
   const limit = rawLimit ? Number(rawLimit) : undefined;
+  const shares = Math.max(1, Math.min(4, navigator.hardwareConcurrency || 2));
   $('eval-run').disabled = true;
   $('eval-progress').hidden = false;
   $('eval-progress').value = 0;
-  $('eval-status').textContent = 'starting the worker…';
+  $('eval-status').textContent = `starting ${shares} worker${shares > 1 ? 's' : ''}…`;
   $('eval-table').innerHTML = '';
-  worker ??= new Worker(new URL('./worker.js', import.meta.url), { type: 'module' });
+  while (workers.length < shares) workers.push(new Worker(new URL('./worker.js', import.meta.url), { type: 'module' }));
   const started = performance.now();
-  worker.onmessage = ({ data }) => {
-    if (data.type === 'progress') {
-      $('eval-progress').value = data.done / data.total;
-      const secs = (performance.now() - started) / 1000;
-      $('eval-status').textContent = `${data.phase ?? 'episodes'} ${data.done}/${data.total} · ${secs.toFixed(0)} s`;
-    } else if (data.type === 'report') {
-      const secs = (performance.now() - started) / 1000;
-      $('eval-status').textContent = `done in ${secs.toFixed(1)} s`;
-      $('eval-table').innerHTML = reportTable(JSON.parse(data.report));
-      $('eval-table').dataset.report = data.report;
-      $('eval-table').dataset.seconds = secs.toFixed(1);
-      $('eval-table').dataset.memory = data.memory;
-      $('eval-run').disabled = false;
-    } else if (data.type === 'error') {
-      $('eval-status').textContent = '';
-      showError(`Evaluator: ${data.message}`);
-      $('eval-run').disabled = false;
-    }
+  const progress = Array.from({ length: shares }, () => ({ done: 0, total: 0 }));
+  const outcomes = Array.from({ length: shares });
+  let failed = false;
+  const finish = (memory) => {
+    const secs = (performance.now() - started) / 1000;
+    const report = state.nav.reportOf(agent, split, limit, `[${outcomes.map((o) => o.slice(1, -1)).filter(Boolean).join(',')}]`);
+    $('eval-status').textContent = `done in ${secs.toFixed(1)} s (${shares} worker${shares > 1 ? 's' : ''})`;
+    $('eval-table').innerHTML = reportTable(JSON.parse(report));
+    $('eval-table').dataset.report = report;
+    $('eval-table').dataset.seconds = secs.toFixed(1);
+    $('eval-table').dataset.memory = memory;
+    $('eval-table').dataset.workers = shares;
+    $('eval-run').disabled = false;
   };
-  worker.postMessage({ agent, split, limit });
+  workers.slice(0, shares).forEach((worker, share) => {
+    worker.onmessage = ({ data }) => {
+      if (failed) return;
+      if (data.type === 'progress') {
+        progress[share] = data;
+        const loading = progress.some((p) => p.phase === 'loading');
+        const done = progress.reduce((s, p) => s + (p.phase ? 0 : p.done), 0);
+        const total = Math.min(limit ?? Infinity, state.episodes[split].length);
+        $('eval-progress').value = total ? done / total : 0;
+        const secs = (performance.now() - started) / 1000;
+        $('eval-status').textContent = `${loading ? 'loading' : 'episodes'} ${done}/${total} · ${secs.toFixed(0)} s`;
+      } else if (data.type === 'outcomes') {
+        outcomes[share] = data.outcomes;
+        if (outcomes.every((o) => o !== undefined)) {
+          guard(() => finish(data.memory));
+          $('eval-run').disabled = false;
+        }
+      } else if (data.type === 'error') {
+        failed = true;
+        $('eval-status').textContent = '';
+        showError(`Evaluator: ${data.message}`);
+        $('eval-run').disabled = false;
+      }
+    };
+    worker.postMessage({ agent, split, limit, share, shares });
+  });
 }
 
 function reportTable(r) {

@@ -1,5 +1,6 @@
-// The in-browser evaluator: its own copy of the wasm crate and the weights, so the page stays
-// responsive while it runs the fixed episodes exactly as the native `eval` does.
+// One of the in-browser evaluator's workers: its own copy of the wasm crate and the weights, so
+// the page stays responsive while it plays its share of the fixed episodes exactly as the
+// native `eval` plays them; the page joins the shares' outcomes into the report.
 import init, { Navigator } from './pkg/spatial_nav.js';
 
 let nav = null;
@@ -35,10 +36,10 @@ self.onmessage = async ({ data }) => {
   try {
     postMessage({ type: 'progress', phase: 'loading', done: 0, total: 1 });
     await ready(data.agent);
-    const report = nav.evaluate(data.agent, data.split, data.limit, (done, total) => {
+    const outcomes = nav.evaluateShare(data.agent, data.split, data.limit, data.share, data.shares, (done, total) => {
       postMessage({ type: 'progress', done, total });
     });
-    postMessage({ type: 'report', report, memory: wasm.memory.buffer.byteLength });
+    postMessage({ type: 'outcomes', outcomes, memory: wasm.memory.buffer.byteLength });
   } catch (e) {
     postMessage({ type: 'error', message: e.message ?? String(e) });
   }

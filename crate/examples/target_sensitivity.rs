@@ -90,6 +90,7 @@ fn main() {
             &worlds,
             &episodes,
             0,
+            0,
             25,
             &device,
             |_| {},

@@ -18,7 +18,7 @@ pub use draw::{figures, image, plot, results, topdown};
 #[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
 pub use learn::{a2c, amsgrad, checkpoint, meta};
 #[cfg(feature = "learn")]
-pub use learn::{adapt, artifacts, encoder, model, probe, rollout, tape};
+pub use learn::{adapt, artifacts, encoder, model, probe, quantise, rollout, tape};
 pub use learn::{returns, words};
 #[cfg(target_arch = "wasm32")]
 pub use page::wasm_abi;

@@ -283,6 +283,7 @@ fn learning_figures(
                 &worlds,
                 &episodes,
                 0,
+                0,
                 25,
                 &device,
                 |_| {},
@@ -351,7 +352,9 @@ fn learning_figures(
         &device,
     );
     let cells = w.start_cells();
-    let mut times = Vec::new();
+    // The whole step's time and each part's, so the page's step can be read:
+    // [whole, render, encode, policy].
+    let mut times: [Vec<f64>; 4] = Default::default();
     for k in 0..40 {
         let (col, row) = cells[k % cells.len()];
         let t = Instant::now();
@@ -365,13 +368,20 @@ fn learning_figures(
             },
             &mut frame,
         );
+        let rendered = t.elapsed();
         let feats = encoder.features_of(&x, 1, &device);
+        let encoded = t.elapsed();
         let f = Tensor::<3>::from_data(TensorData::new(feats, [1, 49, FEATURE_DIM]), &device);
         let out = frozen.step(f, word.clone(), &recurrent, None);
         let _ = out.logits.clone().into_data();
         recurrent = out.state;
         if k >= 5 {
-            times.push(t.elapsed().as_secs_f64() * 1000.0);
+            let ms = |d: std::time::Duration| d.as_secs_f64() * 1000.0;
+            let whole = t.elapsed();
+            times[0].push(ms(whole));
+            times[1].push(ms(rendered));
+            times[2].push(ms(encoded - rendered));
+            times[3].push(ms(whole - encoded));
         }
     }
     // The machine's matmul rate, and the training rate it would allow if every LSTM FLOP ran
@@ -400,7 +410,10 @@ fn learning_figures(
         (p("adaptive_train_env_steps_per_s"), adaptive_steps_per_s),
         (p("eval_ms_per_episode"), eval_ms[0]),
         (p("adaptive_eval_ms_per_episode"), eval_ms[1]),
-        (p("policy_step_ms"), median(times)),
+        (p("policy_step_ms"), median(times[0].clone())),
+        (p("policy_step_render_ms"), median(times[1].clone())),
+        (p("policy_step_encode_ms"), median(times[2].clone())),
+        (p("policy_step_policy_ms"), median(times[3].clone())),
     ];
     for (m, ms) in lstm_products {
         figures.push((p(&format!("lstm_product_ms_m{m}")), ms));

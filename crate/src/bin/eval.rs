@@ -49,6 +49,10 @@ enum Command {
     /// Regenerate the committed data (validation and test episodes, scene fingerprints); run
     /// after a GENERATOR_VERSION bump.
     WriteData(WriteDataArgs),
+    /// Store a trained policy's weights as int8 (a quarter of the bytes, for the page) beside
+    /// it, as NAME-int8.bpk and .json, listed in that folder's index.json. `eval --weights` and
+    /// the page load them as the same f32 weights.
+    Quantise(QuantiseArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -152,6 +156,13 @@ struct WriteDataArgs {
     dir: PathBuf,
 }
 
+#[derive(clap::Args, Debug)]
+struct QuantiseArgs {
+    /// The f32 policy: its manifest (.json) or weights (.bpk), the other beside it.
+    #[arg(value_name = "WEIGHTS")]
+    weights: PathBuf,
+}
+
 const MINUTES_TITLE: &str = "Validation Success against training minutes";
 
 /// The flags of `eval` without a subcommand: `eval episodes`'s, and the older spelling of the
@@ -239,6 +250,7 @@ fn main() {
         Command::MinutesChart(a) => minutes_chart(a),
         Command::RenderScene(a) => render_scene(a),
         Command::WriteData(a) => write_data(a),
+        Command::Quantise(a) => quantise(a),
     };
     if let Err(e) = outcome {
         eprintln!("error: {e}");
@@ -304,11 +316,7 @@ fn load_model(
     }
     let encoder =
         load_encoder(&em, &read(&ebp)?, device).map_err(|e| format!("{}: {e}", ebp.display()))?;
-    let name = manifest
-        .model
-        .as_ref()
-        .map(|c| c.name())
-        .unwrap_or_default();
+    let name = manifest.policy_name().unwrap_or_default();
     Ok((policy, encoder, name))
 }
 
@@ -377,6 +385,36 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<(RunResult, Option<PathB
         runs.push((run, Some(run_dir)));
     }
     Ok(runs)
+}
+
+/// `quantise`: the int8 copy of a policy beside it, added to the folder's index.
+fn quantise(args: QuantiseArgs) -> Result<(), String> {
+    use spatial_nav::artifacts::{add_to_weights_index, quantise_policy, write_atomic, Manifest};
+    let (mp, bp) = (
+        args.weights.with_extension("json"),
+        args.weights.with_extension("bpk"),
+    );
+    let text =
+        std::fs::read_to_string(&mp).map_err(|e| format!("cannot read {}: {e}", mp.display()))?;
+    let manifest = Manifest::from_json(&text).map_err(|e| format!("{}: {e}", mp.display()))?;
+    let bytes = std::fs::read(&bp).map_err(|e| format!("cannot read {}: {e}", bp.display()))?;
+    let (qm, qb) =
+        quantise_policy(&manifest, &bytes).map_err(|e| format!("{}: {e}", bp.display()))?;
+    let name = qm.policy_name().expect("a policy manifest has a model");
+    let stem = bp.file_stem().and_then(|s| s.to_str()).unwrap_or("policy");
+    let dir = bp.parent().unwrap_or(std::path::Path::new("."));
+    let out = dir.join(format!("{stem}-int8"));
+    write_atomic(&out.with_extension("bpk"), &qb)?;
+    write_atomic(&out.with_extension("json"), qm.to_json().as_bytes())?;
+    add_to_weights_index(dir, &format!("{stem}-int8"))?;
+    println!(
+        "wrote {} ({name}: {} bytes, {:.1}% of {}) and its manifest",
+        out.with_extension("bpk").display(),
+        qb.len(),
+        100.0 * qb.len() as f64 / bytes.len() as f64,
+        bp.display()
+    );
+    Ok(())
 }
 
 /// `minutes-chart`: each `LABEL=LOG` run's validation Success by minutes.
@@ -479,6 +517,7 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
             &words,
             &worlds,
             &set.episodes,
+            0,
             args.seed,
             args.batch.max(1),
             &device,

@@ -871,6 +871,7 @@ mod tests {
             &words,
             &map,
             &episodes,
+            0,
             5,
             50,
             &device,

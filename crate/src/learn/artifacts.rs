@@ -5,6 +5,7 @@
 use crate::encoder::Encoder;
 use crate::generate::GENERATOR_VERSION;
 use crate::model::{ModelConfig, ModelKind, Policy};
+use crate::quantise::{dequantise_int8, Quantisation};
 use burn::prelude::*;
 use burn::store::ModuleRecord;
 use serde::{Deserialize, Serialize};
@@ -43,6 +44,9 @@ pub struct Manifest {
     /// The encoder has the per-cell visibility head (encoders pretrained before it do not).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub encoder_visibility_head: bool,
+    /// How the bytes store the weights (absent: all f32; [`Quantisation`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quantisation: Option<Quantisation>,
 }
 
 pub fn sha256_hex(bytes: &[u8]) -> String {
@@ -66,6 +70,7 @@ impl Manifest {
             sha256: sha256_hex(bytes),
             encoder_sha256: None,
             encoder_visibility_head: false,
+            quantisation: None,
         }
     }
 
@@ -88,6 +93,13 @@ impl Manifest {
             return Err(format!("weights were trained on scene generator version {}, this build has version {GENERATOR_VERSION}", m.generator_version));
         }
         Ok(m)
+    }
+
+    /// The name a policy goes by: its model's (`ours-adaptive`), with the storage's suffix when
+    /// quantised (`ours-adaptive-int8`), so both can be listed side by side.
+    pub fn policy_name(&self) -> Option<String> {
+        let suffix = self.quantisation.map(|q| q.name_suffix()).unwrap_or("");
+        Some(format!("{}{suffix}", self.model.as_ref()?.name()))
     }
 
     pub fn to_json(&self) -> String {
@@ -171,8 +183,12 @@ pub fn load_policy(
             .map_err(|e| format!("policy manifest: {e}"))?;
     }
     manifest.check_bytes(bytes)?;
+    let record = match manifest.quantisation {
+        None => read_record(bytes)?,
+        Some(Quantisation::Int8PerColumn) => read_record(&dequantise_int8(bytes)?)?,
+    };
     Policy::new(config, 0, device)
-        .try_load_record(read_record(bytes)?)
+        .try_load_record(record)
         .map_err(|e| {
             format!(
                 "weights do not fit the '{}' model: {e}",
@@ -183,6 +199,26 @@ pub fn load_policy(
                     .unwrap_or("?")
             )
         })
+}
+
+/// A policy's weights stored as int8 ([`Quantisation::Int8PerColumn`]): the new bytes and their
+/// manifest, which is the original's with the storage and the checksum changed.
+pub fn quantise_policy(manifest: &Manifest, bytes: &[u8]) -> Result<(Manifest, Vec<u8>), String> {
+    if manifest.kind != ArtifactKind::Policy {
+        return Err(format!(
+            "expected policy weights, got {:?} weights",
+            manifest.kind
+        ));
+    }
+    if manifest.quantisation.is_some() {
+        return Err("these weights are already quantised".into());
+    }
+    manifest.check_bytes(bytes)?;
+    let q = crate::quantise::quantise_int8(bytes)?;
+    let mut m = manifest.clone();
+    m.quantisation = Some(Quantisation::Int8PerColumn);
+    m.sha256 = sha256_hex(&q);
+    Ok((m, q))
 }
 
 pub fn load_encoder(manifest: &Manifest, bytes: &[u8], device: &Device) -> Result<Encoder, String> {
@@ -319,6 +355,54 @@ mod adaptive_manifest_tests {
             loaded.adaptation().unwrap().0,
             Adaptation::for_kind(ModelKind::Ours)
         );
+    }
+
+    #[test]
+    fn an_int8_policy_loads_as_its_dequantised_weights_under_its_own_name() {
+        use crate::quantise::{dequantise_columns, quantise_columns};
+        let device = Device::flex();
+        let config = adaptive_config();
+        let policy = Policy::new(config.clone(), 9, &device);
+        let values = |t: Tensor<2>| t.into_data().try_to_vec::<f32>().unwrap();
+        let w_ih = values(policy.lstm.w_ih.val());
+        let w_hh = values(policy.lstm.w_hh.val());
+        let actor = values(policy.actor.weight.val());
+        let bytes = module_bytes(policy);
+        let manifest = manifest_of(&config, &bytes);
+        let (qm, qb) = quantise_policy(&manifest, &bytes).unwrap();
+        assert!(
+            qb.len() * 3 < bytes.len(),
+            "{} vs {}",
+            qb.len(),
+            bytes.len()
+        );
+        let qm = Manifest::from_json(&qm.to_json()).unwrap();
+        assert_eq!(qm.policy_name().unwrap(), "ours-adaptive-int8");
+        assert_eq!(manifest.policy_name().unwrap(), "ours-adaptive");
+        let loaded = load_policy(&qm, &qb, None, WORDS, &device).unwrap();
+        let expect = |w: &[f32]| {
+            let (q, s) = quantise_columns(w, 4 * crate::model::HIDDEN);
+            dequantise_columns(&q, &s)
+        };
+        assert_eq!(values(loaded.lstm.w_ih.val()), expect(&w_ih));
+        assert_eq!(values(loaded.lstm.w_hh.val()), expect(&w_hh));
+        assert_ne!(
+            values(loaded.lstm.w_ih.val()),
+            w_ih,
+            "W_ih is stored as int8"
+        );
+        assert_eq!(
+            values(loaded.actor.weight.val()),
+            actor,
+            "small maps stay f32"
+        );
+        // The int8 bytes under the f32 manifest (checksum aside) are refused, not misread.
+        let mut as_f32 = qm.clone();
+        as_f32.quantisation = None;
+        let err = load_policy(&as_f32, &qb, None, WORDS, &device).unwrap_err();
+        assert!(err.contains("I8") && err.contains("f32"), "{err}");
+        let err = quantise_policy(&qm, &qb).unwrap_err();
+        assert!(err.contains("already quantised"), "{err}");
     }
 
     #[test]

@@ -16,6 +16,8 @@ pub mod model;
 #[cfg(feature = "learn")]
 pub mod probe;
 #[cfg(feature = "learn")]
+pub mod quantise;
+#[cfg(feature = "learn")]
 pub mod rollout;
 #[cfg(feature = "learn")]
 pub mod tape;

@@ -145,7 +145,9 @@ pub(crate) fn word_batch(
 /// the set runs out. Why: with trained policies most episodes end early while a few run to the
 /// 100/200-step caps, and in fixed chunks every step of such an episode held up a whole chunk.
 /// Rows are independent (tested in `model.rs`), so the actions do not depend on the batching.
-/// `progress(k)` is called with the number of episodes that finished at a step.
+/// `progress(k)` is called with the number of episodes that finished at a step. `episodes[i]`
+/// is episode `first + i` of its set, whose seed it takes: a share of a set plays each episode
+/// exactly as the whole set does (the page's evaluator workers each play a share).
 ///
 /// An adaptive policy adapts each episode as in training (docs/ADAPTIVE.md §5) unless `adapt`
 /// is false: after every 6 of an episode's steps, while it runs, one inner step on the learned
@@ -158,6 +160,7 @@ pub fn run_policy_episodes(
     words: &WordVectors,
     worlds: &HashMap<SceneId, Arc<World>>,
     episodes: &[Episode],
+    first: usize,
     seed: u64,
     batch: usize,
     device: &Device,
@@ -209,7 +212,7 @@ pub fn run_policy_episodes(
                 index,
                 world,
                 state,
-                rng: Rng::new(episode_seed(seed, index)),
+                rng: Rng::new(episode_seed(seed, first + index)),
                 cap: step_cap(e.scene.room, false),
                 actions: Vec::new(),
                 adapting: Adapting::default(),

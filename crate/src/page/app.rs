@@ -44,6 +44,8 @@ pub struct PolicyInfo {
     pub best_val_success: Option<f64>,
     /// Whether it has spatial attention to paint (the page's default agent is one that does).
     pub attention: bool,
+    /// Stored as int8: a quarter of the f32 download (the page prefers it among equals).
+    pub int8: bool,
 }
 
 /// One fixed episode as the page lists it.
@@ -115,11 +117,12 @@ impl App {
             .as_ref()
             .ok_or("policy manifest: no model (is this an encoder's manifest?)")?;
         Ok(PolicyInfo {
-            name: config.name(),
+            name: m.policy_name().expect("a policy manifest has a model"),
             parameters: m.parameters,
             training_episodes: m.training_episodes,
             best_val_success: m.best_val_success,
             attention: config.kind.has_spatial_attention(),
+            int8: m.quantisation.is_some(),
         })
     }
 
@@ -138,11 +141,12 @@ impl App {
         let policy = load_policy(&m, bytes, None, self.words.id(), &self.device)
             .map_err(|e| format!("policy weights: {e}"))?;
         let info = PolicyInfo {
-            name: policy.config.name(),
+            name: m.policy_name().expect("a loaded policy has a model"),
             parameters: policy.num_params(),
             training_episodes: m.training_episodes,
             best_val_success: m.best_val_success,
             attention: policy.config.kind.has_spatial_attention(),
+            int8: m.quantisation.is_some(),
         };
         self.policies.insert(
             info.name.clone(),
@@ -203,13 +207,15 @@ impl App {
             "oracle" => Driver::Oracle(OracleAgent::default()),
             "human" => Driver::Human,
             name => {
-                if !ModelConfig::is_policy_name(name) {
-                    return Err(format!(
-                        "unknown agent '{name}' (expected one of: {})",
-                        self.agents().join(", ")
-                    ));
-                }
                 if !self.policies.contains_key(name) {
+                    let int8 = crate::quantise::Quantisation::Int8PerColumn.name_suffix();
+                    let model = name.strip_suffix(int8).unwrap_or(name);
+                    if !ModelConfig::is_policy_name(model) {
+                        return Err(format!(
+                            "unknown agent '{name}' (expected one of: {})",
+                            self.agents().join(", ")
+                        ));
+                    }
                     return Err(format!("no weights loaded for '{name}'"));
                 }
                 Driver::Policy {
@@ -415,43 +421,63 @@ impl App {
         agent: &str,
         split: &str,
         limit: Option<usize>,
-        mut progress: impl FnMut(usize, usize),
+        progress: impl FnMut(usize, usize),
     ) -> Result<Report, String> {
+        let outcomes = self.evaluate_share(agent, split, limit, 0, 1, progress)?;
+        Self::report_of(agent, split, limit, &outcomes)
+    }
+
+    /// The episodes of share `share` of `shares` of the first `limit` (or all) fixed episodes:
+    /// contiguous parts in set order, each episode seeded by its index in the set.
+    fn share_range(
+        split: &str,
+        limit: Option<usize>,
+        share: usize,
+        shares: usize,
+    ) -> Result<(EpisodeSet, usize, std::ops::Range<usize>), String> {
         let set = Self::fixed(split)?;
         let n = limit.unwrap_or(set.episodes.len()).min(set.episodes.len());
         if n == 0 {
             return Err("no episodes to evaluate".into());
         }
-        let episodes = &set.episodes[..n];
+        if shares == 0 || share >= shares {
+            return Err(format!("share {share} of {shares} does not exist"));
+        }
+        Ok((set, n, share * n / shares..(share + 1) * n / shares))
+    }
+
+    /// Plays share `share` of `shares` of the evaluation ([`App::evaluate`]); the outcomes in
+    /// set order. Each of the page's evaluator workers plays one share, and
+    /// [`App::report_of`] joins them into the report the whole set gives: every episode is
+    /// seeded by its index in the set and the policy's rows are independent, so the split
+    /// changes nothing.
+    pub fn evaluate_share(
+        &mut self,
+        agent: &str,
+        split: &str,
+        limit: Option<usize>,
+        share: usize,
+        shares: usize,
+        mut progress: impl FnMut(usize, usize),
+    ) -> Result<Vec<Outcome>, String> {
+        let (set, _, range) = Self::share_range(split, limit, share, shares)?;
+        let (first, n) = (range.start, range.len());
+        let episodes = &set.episodes[range];
         let mut worlds: HashMap<SceneId, Arc<World>> = HashMap::new();
         for e in episodes {
             if let std::collections::hash_map::Entry::Vacant(slot) = worlds.entry(e.scene) {
                 slot.insert(self.world(e.scene));
             }
         }
-        let label = if n == set.episodes.len() {
-            set.split.name().to_string()
-        } else {
-            format!("{} (first {n})", set.split.name())
-        };
-        let outcomes: Vec<Outcome> = match agent {
+        Ok(match agent {
             "random" | "oracle" => {
                 let mut out = Vec::with_capacity(n);
                 for (i, e) in episodes.iter().enumerate() {
+                    let seed = episode_seed(0, first + i);
                     let (o, _) = if agent == "random" {
-                        run_episode(
-                            &worlds[&e.scene],
-                            &mut RandomAgent::new(),
-                            e,
-                            episode_seed(0, i),
-                        )?
+                        run_episode(&worlds[&e.scene], &mut RandomAgent::new(), e, seed)?
                     } else {
-                        run_episode(
-                            &worlds[&e.scene],
-                            &mut OracleAgent::default(),
-                            e,
-                            episode_seed(0, i),
-                        )?
+                        run_episode(&worlds[&e.scene], &mut OracleAgent::default(), e, seed)?
                     };
                     out.push(o);
                     progress(i + 1, n);
@@ -471,6 +497,7 @@ impl App {
                     &self.words,
                     &worlds,
                     episodes,
+                    first,
                     0,
                     EVAL_BATCH,
                     &self.device,
@@ -483,8 +510,39 @@ impl App {
                 .map(|(o, _)| o)
                 .collect()
             }
+        })
+    }
+
+    /// The report of an evaluation from its shares' outcomes, joined in order. The outcomes
+    /// come back from the workers as JSON, so each must be of its episode (scene and optimal
+    /// length) and the count must be the evaluation's.
+    pub fn report_of(
+        agent: &str,
+        split: &str,
+        limit: Option<usize>,
+        outcomes: &[Outcome],
+    ) -> Result<Report, String> {
+        let (set, n, _) = Self::share_range(split, limit, 0, 1)?;
+        if outcomes.len() != n {
+            return Err(format!(
+                "{} outcomes for an evaluation of {n} episodes",
+                outcomes.len()
+            ));
+        }
+        if let Some((i, _)) = outcomes
+            .iter()
+            .zip(&set.episodes)
+            .enumerate()
+            .find(|(_, (o, e))| o.scene != e.scene || o.optimal != e.optimal)
+        {
+            return Err(format!("outcome {i} is not of episode {i} of {split}"));
+        }
+        let label = if n == set.episodes.len() {
+            set.split.name().to_string()
+        } else {
+            format!("{} (first {n})", set.split.name())
         };
-        Ok(Report::new(agent, &label, &outcomes))
+        Ok(Report::new(agent, &label, outcomes))
     }
 
     /// Room types, their targets and scenes per split, and the action names.
@@ -544,5 +602,51 @@ mod tests {
         let err = app.describe_policy(&text("encoder.json")).unwrap_err();
         assert!(err.contains("no model"), "{err}");
         assert!(app.describe_policy("{}").is_err());
+    }
+
+    #[test]
+    fn an_evaluation_played_in_shares_gives_the_whole_sets_report() {
+        let mut app = App::new();
+        let text = |file: &str| String::from_utf8(shipped(file)).unwrap();
+        app.load_encoder(&text("encoder.json"), &shipped("encoder.bpk"))
+            .unwrap();
+        // The adaptive agent (inner steps per episode) and random (seeded per episode).
+        let name = "ours-adaptive-int8";
+        app.load_policy(
+            &text(&format!("{name}.json")),
+            &shipped(&format!("{name}.bpk")),
+        )
+        .unwrap();
+        let limit = Some(30);
+        for agent in [name, "random"] {
+            let whole = app.evaluate(agent, "test", limit, |_, _| {}).unwrap();
+            let mut outcomes = Vec::new();
+            let mut sizes = Vec::new();
+            for k in 0..3 {
+                let share = app
+                    .evaluate_share(agent, "test", limit, k, 3, |_, _| {})
+                    .unwrap();
+                sizes.push(share.len());
+                outcomes.extend(share);
+            }
+            assert_eq!(sizes, [10, 10, 10]);
+            let joined = App::report_of(agent, "test", limit, &outcomes).unwrap();
+            assert_eq!(joined, whole, "{agent}");
+            let json = |r: &Report| serde_json::to_string(r).unwrap();
+            assert_eq!(json(&joined), json(&whole));
+        }
+        // Bad shares and outcomes that do not belong to the evaluation.
+        let err = app
+            .evaluate_share("random", "test", limit, 3, 3, |_, _| {})
+            .unwrap_err();
+        assert!(err.contains("share 3 of 3"), "{err}");
+        let mut outcomes = app
+            .evaluate_share("random", "test", limit, 0, 1, |_, _| {})
+            .unwrap();
+        let err = App::report_of("random", "test", limit, &outcomes[1..]).unwrap_err();
+        assert!(err.contains("29 outcomes"), "{err}");
+        outcomes[4].optimal += 1;
+        let err = App::report_of("random", "test", limit, &outcomes).unwrap_err();
+        assert!(err.contains("outcome 4 is not of episode 4"), "{err}");
     }
 }

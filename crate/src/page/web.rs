@@ -191,4 +191,53 @@ impl Navigator {
             .map_err(js_err)?;
         Ok(serde_json::to_string_pretty(&report).expect("report serialises"))
     }
+
+    /// Plays share `share` of `shares` of that evaluation (contiguous, in set order; one per
+    /// evaluator worker); returns its outcomes' JSON for `reportOf`.
+    #[wasm_bindgen(js_name = evaluateShare)]
+    pub fn evaluate_share(
+        &mut self,
+        agent: &str,
+        split: &str,
+        limit: Option<u32>,
+        share: u32,
+        shares: u32,
+        progress: &js_sys::Function,
+    ) -> Result<String, JsError> {
+        let outcomes = self
+            .app
+            .evaluate_share(
+                agent,
+                split,
+                limit.map(|l| l as usize),
+                share as usize,
+                shares as usize,
+                |done, total| {
+                    let _ = progress.call2(
+                        &JsValue::NULL,
+                        &JsValue::from(done as u32),
+                        &JsValue::from(total as u32),
+                    );
+                },
+            )
+            .map_err(js_err)?;
+        Ok(serde_json::to_string(&outcomes).expect("outcomes serialise"))
+    }
+
+    /// The report of an evaluation from its shares' outcomes (`evaluateShare`'s JSON arrays,
+    /// concatenated in share order), as `evaluate` and `eval --json` give it.
+    #[wasm_bindgen(js_name = reportOf)]
+    pub fn report_of(
+        &self,
+        agent: &str,
+        split: &str,
+        limit: Option<u32>,
+        outcomes: &str,
+    ) -> Result<String, JsError> {
+        let outcomes: Vec<crate::metrics::Outcome> = serde_json::from_str(outcomes)
+            .map_err(|e| JsError::new(&format!("outcomes are not an array of outcomes: {e}")))?;
+        let report =
+            App::report_of(agent, split, limit.map(|l| l as usize), &outcomes).map_err(js_err)?;
+        Ok(serde_json::to_string_pretty(&report).expect("report serialises"))
+    }
 }

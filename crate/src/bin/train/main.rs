@@ -371,6 +371,7 @@ impl PolicyRun<'_> {
             self.words,
             self.worlds,
             &self.val_eps,
+            0,
             VALIDATION_SEED,
             VALIDATION_BATCH,
             self.device,
