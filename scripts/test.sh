@@ -64,37 +64,17 @@ cargo clippy --release --all-targets -- -D warnings
 # The page API (web.rs) exists only for wasm32.
 cargo clippy --release --target wasm32-unknown-unknown --no-default-features --features web --lib -- -D warnings
 
-# The page's API under Node (the wasm32 test binary, crate/tests/web_node.rs): it takes the native
-# actions on 50 test episodes, refuses bad input, and its evaluator gives the native report on all
-# 1000. It is CI's longest test (under 6 minutes on one core with the SIMD kernels, 17 without), so it starts as early as it can and runs
-# in the background on one core while the steps after it use the other.
-step "page API under Node: native fixture, wasm test build, started in the background"
+# The page's API under Node (crate/tests/web_node.rs, by the plain `wasm-pack test --node crate`):
+# it takes the native actions on 50 test episodes, refuses bad input, and its evaluator gives the
+# native report on all 1000 (the committed fixtures, which a native run is checked against
+# below). It is CI's longest test, so it starts first and runs in the background on one core
+# while the steps after it use the other, in its own target folder so that they do not wait on
+# its lock.
+step "page API under Node (wasm-pack test --node crate), started in the background"
 scripts/wasm_tools.sh
-fixture=target/web-fixture
-mkdir -p "$fixture"
-cargo build --release --quiet --bin eval
-# Both shipped trained agents' native runs, one per core: ours and ours-adaptive (which adapts).
-fixture_runs=()
-for agent in ours ours-adaptive; do
-  "${CARGO_TARGET_DIR:-target}"/release/eval --agent model --weights "web/weights/$agent.json" --split test \
-    --trace "$fixture/${agent}_test_trace.jsonl" --json "$fixture/${agent}_test.json" >/dev/null &
-  fixture_runs+=($!)
-done
-for run in "${fixture_runs[@]}"; do wait "$run" || fail "a native fixture run failed"; done
-# What `wasm-pack test --node` builds, with the features and one test target named (wasm-pack drops
-# both): the fixture is compiled in (include_str!). The binary then runs under
-# wasm-bindgen-test-runner directly, so that no cargo holds the target folder's lock meanwhile.
-node_test_wasm=$(SPATIAL_NAV_TRACE="$PWD/$fixture/ours_test_trace.jsonl" SPATIAL_NAV_REPORT="$PWD/$fixture/ours_test.json" \
-  SPATIAL_NAV_ADAPTIVE_TRACE="$PWD/$fixture/ours-adaptive_test_trace.jsonl" \
-  SPATIAL_NAV_ADAPTIVE_REPORT="$PWD/$fixture/ours-adaptive_test.json" \
-  cargo test --release --target wasm32-unknown-unknown --no-default-features --features web --test web_node \
-    --no-run --message-format=json |
-  node -e 'let out = ""; process.stdin.on("data", d => out += d).on("end", () => {
-    const exe = out.split("\n").filter(Boolean).map(JSON.parse)
-      .find(m => m.reason === "compiler-artifact" && m.target.name === "web_node" && m.executable);
-    if (!exe) process.exit(1); console.log(exe.executable); })')
-test -s "$node_test_wasm" || { echo "no web_node test binary was built" >&2; exit 1; }
-WASM_BINDGEN_TEST_TIMEOUT=3000 wasm-bindgen-test-runner "$node_test_wasm" > target/node_test.log 2>&1 &
+# (An absolute folder: wasm-pack runs cargo inside crate/.)
+CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}/wasm-node" WASM_BINDGEN_TEST_TIMEOUT=3000 \
+  wasm-pack test --node crate > target/node_test.log 2>&1 &
 node_test=$!
 
 step "cargo test (release)"
@@ -254,6 +234,26 @@ step "demo server: a burst of fuzzed request paths (tests/serve_fuzz.mjs)"
 node tests/serve_fuzz.mjs 400
 
 # In Chromium: episode, attention, map, side by side, human keys, evaluator, missing weights.
+# The Node test's fixtures are the native evaluator's: the first 50 episodes of `eval --trace`
+# and the whole `eval --json` report, for ours (f32) and ours-adaptive-int8 (adapts, int8).
+step "the Node test's fixtures equal a fresh native run"
+fixture=target/web-fixture
+mkdir -p "$fixture"
+cargo build --release --quiet --bin eval
+fixture_runs=()
+for agent in ours ours-adaptive-int8; do
+  "${CARGO_TARGET_DIR:-target}"/release/eval --agent model --weights "web/weights/$agent.json" --split test \
+    --trace "$fixture/${agent}_test_trace.jsonl" --json "$fixture/${agent}_test.json" >/dev/null &
+  fixture_runs+=($!)
+done
+for run in "${fixture_runs[@]}"; do wait "$run" || fail "a native fixture run failed"; done
+for pair in "ours:docs/results/reproduce-v3/ours-s1/test.json" "ours-adaptive-int8:docs/results/int8/ours-adaptive-int8_test.json"; do
+  agent=${pair%%:*} report=${pair#*:}
+  head -50 "$fixture/${agent}_test_trace.jsonl" | cmp - "crate/tests/fixtures/${agent}_test_trace50.jsonl" ||
+    fail "the native trace of $agent differs from crate/tests/fixtures/${agent}_test_trace50.jsonl"
+  cmp "$fixture/${agent}_test.json" "$report" || fail "the native report of $agent differs from $report"
+done
+
 step "page in Chromium (tests/browser.mjs)"
 wait "$browser_install" || { cat target/browser-install.log; fail "installing chromium / shellcheck / playwright-core failed"; }
 

@@ -1,3 +1,7 @@
+// A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
+
 use burn::prelude::*;
 use spatial_nav::encoder::Encoder;
 use spatial_nav::observe::OBS_SIZE;

@@ -1,5 +1,9 @@
 //! Diagnostic: the scale of the frozen encoder's features (mean, RMS, share of zeros) over
 //! frames of the validation scenes — what the policies' first layers are initialised against.
+// A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
+
 use burn::prelude::*;
 use spatial_nav::artifacts::{load_encoder, Manifest};
 use spatial_nav::observe::{observation_chw, OBS_SIZE};

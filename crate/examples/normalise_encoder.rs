@@ -3,6 +3,10 @@
 //! 80 training scenes, and rewrites its artifact in place. `train --stage encoder` does this
 //! itself now; this is how the shipped encoder was migrated:
 //! `cargo run --release --example normalise_encoder -- web/weights`.
+// A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
+
 use burn::prelude::*;
 use spatial_nav::artifacts::{load_encoder, module_bytes, write_atomic, Manifest};
 use spatial_nav::encoder::normalise_features;

@@ -1,5 +1,9 @@
 //! Diagnostic: Random's Success on training episodes drawn under each curriculum cap on L
 //! (training step cap 30), the floor a policy in a capped phase of training must beat.
+// A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
+
 use spatial_nav::agents::{run_episode, RandomAgent};
 use spatial_nav::episodes::TrainingSampler;
 use spatial_nav::scene::{SceneId, Split};

@@ -4,6 +4,10 @@
 //! the true target. An agent that ignores its target scores the same both ways.
 //!
 //! `cargo run --release --example target_sensitivity -- web/weights/ours.json 2`
+// A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
+
 use burn::prelude::*;
 use spatial_nav::artifacts::{load_encoder, load_policy, Manifest};
 use spatial_nav::catalog::ObjectClass;

@@ -1,6 +1,10 @@
 //! Diagnostic: one training round split into rollout (forward), backward with the tape's
 //! gradients and clipping, and the optimiser, under an update rule (`-- rounds` (default) or
 //! `-- mean`), on 8 training scenes, rounds 185–205 of an untrained ours.
+// A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
+
 use burn::prelude::*;
 use spatial_nav::a2c::{a2c_loss, round_gradients, UpdateRule};
 use spatial_nav::amsgrad::Amsgrad;

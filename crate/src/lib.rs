@@ -32,7 +32,7 @@ pub use sim::{
 };
 
 /// Worlds shared by tests: built once per process, in parallel.
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 pub(crate) mod testutil {
     use crate::scene::{SceneId, Split};
     use crate::world::World;
@@ -121,8 +121,9 @@ mod layers {
         }
     }
 
-    /// A file's code without comments and without `#[cfg(test)]` items (rustfmt closes an item
-    /// with a `}` at the attribute's own indentation).
+    /// A file's code without comments and without test items (`#[cfg(test)]` or
+    /// `#[cfg(all(test, ...))]`; rustfmt closes an item with a `}` at the attribute's own
+    /// indentation).
     fn code_outside_tests(text: &str) -> Vec<(usize, String)> {
         let mut kept = Vec::new();
         let mut skipping: Option<String> = None;
@@ -134,7 +135,7 @@ mod layers {
                 }
                 continue;
             }
-            if line.trim() == "#[cfg(test)]" {
+            if line.trim() == "#[cfg(test)]" || line.trim().starts_with("#[cfg(all(test,") {
                 skipping = Some(indent);
                 continue;
             }

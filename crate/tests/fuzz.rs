@@ -15,6 +15,8 @@
 //! `SPATIAL_NAV_FUZZ_SECONDS` (default 4); `scripts/fuzz.sh` runs the long budget
 //! (`SPATIAL_NAV_FUZZ_INPUTS`, 1,000,000 per target) and prints each target's count and rate.
 //! Inputs come from a fixed stream per target, so a failure reproduces with the same budget.
+// proptest and the engine's threads are native: under wasm32 (`wasm-pack test`) this is empty.
+#![cfg(not(target_arch = "wasm32"))]
 #![cfg(not(target_arch = "wasm32"))]
 
 use burn::module::Module;

@@ -1,10 +1,10 @@
-//! The wasm build under Node (`wasm-pack test --node crate -- --features web`, run by
-//! scripts/test.sh): the page's API plays the first 50 fixed test episodes with each shipped
-//! trained agent (ours, and ours-adaptive, which adapts as it plays) and must choose the native
-//! evaluator's action at every step (the native side writes the fixtures, `eval --trace`, and
-//! SPATIAL_NAV_TRACE / SPATIAL_NAV_ADAPTIVE_TRACE name them at compile time); the page's
-//! evaluator gives the native report on all 1000 (SPATIAL_NAV_REPORT /
-//! SPATIAL_NAV_ADAPTIVE_REPORT); bad bytes, ids and actions come back as errors.
+//! The wasm build under Node (`wasm-pack test --node crate`, run by scripts/test.sh): the page's
+//! API plays the first 50 fixed test episodes with two shipped trained agents (ours in f32, and
+//! ours-adaptive-int8, the page's default, which adapts as it plays and loads from int8) and
+//! must choose the native evaluator's action at every step (`tests/fixtures/*_trace50.jsonl`:
+//! the first 50 lines of `eval --trace`, which scripts/test.sh checks against a fresh native
+//! run); the page's evaluator gives the native report on all 1000 (the committed `eval --json`
+//! reports, also checked there); bad bytes, ids and actions come back as errors.
 #![cfg(all(target_arch = "wasm32", feature = "web"))]
 
 use spatial_nav::app::App;
@@ -29,16 +29,16 @@ const OURS: Shipped = Shipped {
     name: "ours",
     json: OURS_JSON,
     bpk: OURS_BPK,
-    trace: include_str!(env!("SPATIAL_NAV_TRACE")),
-    report: include_str!(env!("SPATIAL_NAV_REPORT")),
+    trace: include_str!("fixtures/ours_test_trace50.jsonl"),
+    report: include_str!("../../docs/results/reproduce-v3/ours-s1/test.json"),
 };
 
-const OURS_ADAPTIVE: Shipped = Shipped {
-    name: "ours-adaptive",
-    json: include_str!("../../web/weights/ours-adaptive.json"),
-    bpk: include_bytes!("../../web/weights/ours-adaptive.bpk"),
-    trace: include_str!(env!("SPATIAL_NAV_ADAPTIVE_TRACE")),
-    report: include_str!(env!("SPATIAL_NAV_ADAPTIVE_REPORT")),
+const OURS_ADAPTIVE_INT8: Shipped = Shipped {
+    name: "ours-adaptive-int8",
+    json: include_str!("../../web/weights/ours-adaptive-int8.json"),
+    bpk: include_bytes!("../../web/weights/ours-adaptive-int8.bpk"),
+    trace: include_str!("fixtures/ours-adaptive-int8_test_trace50.jsonl"),
+    report: include_str!("../../docs/results/int8/ours-adaptive-int8_test.json"),
 };
 
 fn loaded(policy: &Shipped) -> App {
@@ -122,8 +122,8 @@ fn wasm_chooses_the_native_actions_on_50_test_episodes() {
 }
 
 #[wasm_bindgen_test]
-fn adaptive_wasm_chooses_the_native_actions_on_50_test_episodes() {
-    chooses_the_native_actions_on_50_test_episodes(&OURS_ADAPTIVE);
+fn adaptive_int8_wasm_chooses_the_native_actions_on_50_test_episodes() {
+    chooses_the_native_actions_on_50_test_episodes(&OURS_ADAPTIVE_INT8);
 }
 
 #[wasm_bindgen_test]
@@ -132,8 +132,8 @@ fn the_wasm_evaluator_reproduces_the_native_report_on_1000_test_episodes() {
 }
 
 #[wasm_bindgen_test]
-fn the_adaptive_wasm_evaluator_reproduces_the_native_report_on_1000_test_episodes() {
-    reproduces_the_native_report_on_1000_test_episodes(&OURS_ADAPTIVE);
+fn the_adaptive_int8_wasm_evaluator_reproduces_the_native_report_on_1000_test_episodes() {
+    reproduces_the_native_report_on_1000_test_episodes(&OURS_ADAPTIVE_INT8);
 }
 
 #[wasm_bindgen_test]

@@ -1,4 +1,7 @@
 //! Benchmarks of the simulator, written as named figures to JSON (`--json PATH`).
+// A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
 
 use burn::prelude::*;
 use burn::tensor::TensorData;

@@ -2,6 +2,9 @@
 //! freshly sampled set) and prints the paper's table; its other subcommands probe the encoder,
 //! print the tables of a reproduced grid, chart training logs, draw a scene and regenerate the
 //! committed data. The older spelling of each (`eval --tables DIR`, ...) still works.
+// A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
 
 use clap::{Parser, Subcommand};
 use rayon::prelude::*;

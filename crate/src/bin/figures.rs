@@ -2,6 +2,9 @@
 //! Fig. 5 the β proportions over the steps of the test episodes, Fig. 2 a path-sampling strip of
 //! one episode (map, views and the four attention maps at chosen steps), Fig. 4 four top-down
 //! comparisons of ours and the baseline on the same episodes.
+// A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};

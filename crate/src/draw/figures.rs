@@ -209,7 +209,7 @@ pub fn column(images: &[Image], gap: usize) -> Image {
     out
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
 

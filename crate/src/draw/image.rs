@@ -233,7 +233,7 @@ fn glyph(c: char) -> [u8; 7] {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
 

@@ -227,7 +227,7 @@ fn xml(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
 

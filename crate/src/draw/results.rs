@@ -234,7 +234,7 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
     out
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
 

@@ -558,7 +558,7 @@ pub fn backend_device(name: &str) -> Result<Device, String> {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::agents::episode_seed;

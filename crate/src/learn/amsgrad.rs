@@ -597,7 +597,7 @@ impl ModuleMapper for Apply<'_> {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::rng::Rng;

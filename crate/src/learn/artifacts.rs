@@ -283,7 +283,7 @@ pub fn add_to_weights_index(dir: &std::path::Path, name: &str) -> Result<(), Str
     write_atomic(&path, text.as_bytes())
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod weights_index_tests {
     use super::*;
 
@@ -306,7 +306,7 @@ mod weights_index_tests {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod adaptive_manifest_tests {
     use super::*;
     use crate::model::{Adaptation, LearnedLoss};

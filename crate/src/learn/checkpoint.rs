@@ -285,7 +285,7 @@ pub fn trim_log_to_checkpoint(log_path: &Path, updates: u64) -> Result<(), Strin
         .map_err(|e| format!("cannot trim {}: {e}", log_path.display()))
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::artifacts::ArtifactKind;

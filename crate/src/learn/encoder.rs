@@ -208,7 +208,7 @@ pub fn visibility_loss(logits: Tensor<3>, visible: Tensor<3>) -> Tensor<1> {
     (bce * weights).mean() * ObjectClass::count() as f32
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::rng::Rng;

@@ -91,7 +91,7 @@ pub fn probe_encoder(
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::scene::{SceneId, Split};

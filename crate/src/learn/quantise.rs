@@ -180,7 +180,7 @@ fn write(
     Ok(writer.into_bytes().map_err(pack_error)?.to_vec())
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
 

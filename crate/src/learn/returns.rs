@@ -32,7 +32,7 @@ pub fn returns_and_advantages(
     (returns, gaes)
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
 

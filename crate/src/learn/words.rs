@@ -202,7 +202,7 @@ impl WordVectors {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::catalog::ObjectClass::*;

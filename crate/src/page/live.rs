@@ -321,7 +321,7 @@ fn maps_view(m: &crate::model::AttentionMaps) -> MapsView {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::agents::episode_seed;

@@ -120,7 +120,7 @@ pub fn run_episode(
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::episodes::fixed_set;

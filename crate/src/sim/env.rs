@@ -202,7 +202,7 @@ impl Env {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::episodes::fixed_set;

@@ -79,7 +79,7 @@ pub fn visibility_labels(scene: &Scene, frame: &Frame, visible: &[u16]) -> Vec<f
     out
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::scene::Split;

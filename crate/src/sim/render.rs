@@ -349,7 +349,7 @@ fn finish_rgb_and_depth(out: &mut Frame) {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::catalog::RoomType;

@@ -289,7 +289,7 @@ pub fn optimal_length(steps_to_visible: u32) -> u32 {
     steps_to_visible + 1
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::catalog::ObjectClass;

@@ -267,7 +267,7 @@ impl World {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::catalog::{ObjectClass, RoomType};

@@ -1,6 +1,9 @@
 //! Native training: pretrains the frozen encoder (when none is found), then trains a policy
 //! with A2C on cached encoder features, keeps the best-validation checkpoint, and exports the
 //! weights the page loads.
+// A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
 
 use burn::prelude::*;
 use clap::Parser;

@@ -517,7 +517,7 @@ pub fn round_gradients(
     out
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::model::{Adaptation, ModelConfig, ModelKind};

@@ -201,7 +201,7 @@ fn causal_shift(x: Tensor<3>, by: usize) -> Tensor<3> {
     )
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
 

@@ -428,7 +428,7 @@ pub fn parameter_count<M: Module>(m: &M) -> usize {
 }
 
 /// The largest difference of `b` from `a`, relative to `a`'s largest magnitude (tests).
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 pub(crate) fn relative_difference(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
     let scale = a.iter().fold(1e-6f32, |m, x| m.max(x.abs()));
@@ -438,7 +438,7 @@ pub(crate) fn relative_difference(a: &[f32], b: &[f32]) -> f32 {
         / scale
 }
 
-#[cfg(test)]
+#[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
     use crate::tape::TapedGradient;
