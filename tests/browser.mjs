@@ -131,8 +131,13 @@ try {
   await page.screenshot({ path: join(shots, 'episode.png'), fullPage: true });
 
   // Side by side: ours and the baseline on the same episode, both paths on one map.
+  // (Checking the box loads B's default agent; choosing another while that loads must keep
+  // Start disabled until the newer choice is loaded too.)
   await page.check('#side-by-side');
   await page.selectOption('#agent-b', 'baseline');
+  await page.waitForFunction(() => !document.getElementById('start').disabled);
+  check(await page.evaluate(() => window.spatialNav.policies.find((p) => p.name === 'baseline').loaded),
+    'after a second choice of agent B, Start is enabled only once that agent is loaded');
   await playToEnd(page);
   const b = await page.evaluate(() => window.spatialNav.panels[1].views);
   check(b.length >= 2 && b.at(-1).done, `baseline played the same episode side by side (${b.length - 1} steps)`);
@@ -220,9 +225,14 @@ try {
   const figures = await page.evaluate(() => {
     const median = (a) => { const t = a.slice().sort((x, y) => x - y); return t[Math.floor(t.length / 2)]; };
     const s = window.spatialNav;
-    return { step: median(s.stepTimes), update: median(s.updateTimes), memory: s.wasm.memory.buffer.byteLength };
+    return {
+      step: median(s.stepTimes), update: median(s.updateTimes), memory: s.wasm.memory.buffer.byteLength,
+      newView: median(s.newViewStepTimes), seenView: median(s.seenViewStepTimes),
+      views: [s.newViewStepTimes.length, s.seenViewStepTimes.length],
+    };
   });
   const workerMemory = Number(await page.getAttribute('#eval-table', 'data-memory'));
+  console.log(`figures: median agent step on a new view (render + encode + policy) ${figures.newView.toFixed(2)} ms over ${figures.views[0]} steps, on a view seen before (policy, features cached) ${figures.seenView.toFixed(2)} ms over ${figures.views[1]}`);
   console.log(`figures: median policy step ${figures.step.toFixed(2)} ms; median page update per agent (step + view + overlay + charts + map) ${figures.update.toFixed(2)} ms; wasm memory: page ${(figures.memory / 2 ** 20).toFixed(1)} MiB, evaluator worker ${(workerMemory / 2 ** 20).toFixed(1)} MiB`);
   if (process.env.FULL_EVAL) {
     await page.selectOption('#eval-limit', '');

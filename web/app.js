@@ -14,7 +14,7 @@ const MAP_PX_PER_M = 52;
 // readControls on every change and nowhere else, so the logic below never reads the DOM.
 const state = {
   nav: null, catalog: null, episodes: {}, policies: [], panels: [], playing: false, timer: null,
-  human: { episodes: 0, successes: 0, splSum: 0 }, stepTimes: [], updateTimes: [], weightErrors: [],
+  human: { episodes: 0, successes: 0, splSum: 0 }, stepTimes: [], newViewStepTimes: [], seenViewStepTimes: [], updateTimes: [], weightErrors: [],
   wasm: null, controls: null, firstFrameMs: undefined,
 };
 window.spatialNav = state; // for the browser test and for curious researchers
@@ -130,13 +130,15 @@ async function ensurePolicy(name) {
 
 /// The chosen agents' weights, loaded before they play: Start, Play and Step wait meanwhile.
 async function loadChosen() {
-  const c = state.controls;
-  const wanted = c.sideBySide ? c.agents : c.agents.slice(0, 1);
-  if (wanted.every((a) => state.policies.find((p) => p.name === a)?.loaded ?? true)) return;
+  const wanted = () => (state.controls.sideBySide ? state.controls.agents : state.controls.agents.slice(0, 1));
+  const ready = () => wanted().every((a) => state.policies.find((p) => p.name === a)?.loaded ?? true);
+  if (ready()) return;
   pause();
   for (const id of ['start', 'play', 'step']) $(id).disabled = true;
   setStatus('Loading the chosen agent…');
-  await Promise.all(wanted.map(ensurePolicy));
+  await Promise.all(wanted().map(ensurePolicy));
+  // Chosen again meanwhile: the call for the newer choice enables the buttons when it is loaded.
+  if (!ready()) return;
   $('start').disabled = false;
   enablePlay();
   setStatus('Ready: press Start.');
@@ -322,7 +324,9 @@ function stepPanel(p, action) {
   if (p.run === null || p.views.at(-1).done) return false;
   const t = performance.now();
   const v = JSON.parse(state.nav.step(p.run, action));
-  state.stepTimes.push(performance.now() - t);
+  const ms = performance.now() - t;
+  state.stepTimes.push(ms);
+  if (state.policies.some((q) => q.name === p.agent)) (v.encoded ? state.newViewStepTimes : state.seenViewStepTimes).push(ms);
   p.views.push(v);
   if (v.done && p.agent === 'human') {
     state.human.episodes += 1;

@@ -83,6 +83,9 @@ pub struct StepView {
     pub cap: u32,
     /// An adaptive policy's test-time adaptation after this step (absent otherwise).
     pub adaptation: Option<AdaptView>,
+    /// A policy met this view for the first time: the step rendered and encoded it (a view
+    /// seen before comes from the feature cache), so the page can time the two apart.
+    pub encoded: bool,
 }
 
 /// An adaptive policy's state after a step (docs/ADAPTIVE.md §5).
@@ -197,6 +200,7 @@ impl LiveRun {
             },
             cap: self.env.cap(),
             adaptation,
+            encoded: false,
         }
     }
 
@@ -216,6 +220,7 @@ impl LiveRun {
             frame_size: 0,
             target: self.episode.target,
         };
+        let mut encoded = false;
         let (action, probs, maps) = match (&mut self.driver, given) {
             (Driver::Human, Some(a)) => (a, None, None),
             (Driver::Human, None) => return Err("a human run needs an action".into()),
@@ -237,11 +242,13 @@ impl LiveRun {
                     .world
                     .state(self.env.pose())
                     .ok_or("the agent left the grid")?;
+                let cached = cache.computed;
                 let feats = tensor3(
                     cache.gather(&[(&self.world, state)]),
                     [1, CELLS, FEATURE_DIM],
                     &device,
                 );
+                encoded = cache.computed > cached;
                 let word = word_batch(words, &[self.episode.target], &device);
                 // The baseline has no attention: its uniform placeholder maps are not shown.
                 let attends = policy.config.kind.has_spatial_attention();
@@ -250,11 +257,11 @@ impl LiveRun {
                         let adapting = self.adapting.get_or_insert_with(Adapting::default);
                         // Once θ_k differs from θ_0, θ_0's attention on the same state too.
                         let theta0 = (attends && adapting.delta.inner_steps > 0).then(|| {
-                            maps_view(
-                                &policy
-                                    .step(feats.clone(), word.clone(), recurrent, None)
-                                    .maps,
-                            )
+                            maps_view(&policy.attention_maps(
+                                feats.clone(),
+                                word.clone(),
+                                recurrent,
+                            ))
                         });
                         let taken = self.env.steps() as usize;
                         begin_adapted_step(
@@ -306,7 +313,8 @@ impl LiveRun {
                 adapted_norm: adapting.delta.norm(),
             });
         }
-        Ok(self.view_of(Some(action), step.info.action_ok, probs, maps, adaptation))
+        let view = self.view_of(Some(action), step.info.action_ok, probs, maps, adaptation);
+        Ok(StepView { encoded, ..view })
     }
 }
 
@@ -407,6 +415,15 @@ mod tests {
         let policy = load_policy(&pm, &pb, None, words.id(), &device).unwrap();
         // Every 10th test episode: 100 episodes over all 20 test scenes.
         let (episodes, worlds, mut cache) = test_episodes(10, &device);
+        // With a fresh cache, a step encodes its view exactly when the run has not been there.
+        let mut run = policy_run(&worlds[&episodes[0].scene], &episodes[0], 0, &device);
+        let mut seen = std::collections::HashSet::new();
+        while !run.done() {
+            let new_view = seen.insert(run.pose());
+            let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();
+            assert_eq!(v.encoded, new_view, "step {}", v.step);
+        }
+        assert!(seen.len() > 1);
         // Lockstep batches of 25 (the evaluator's way), then each episode alone, live.
         let batched = run_policy_episodes(
             &policy,
@@ -427,6 +444,10 @@ mod tests {
             let mut live = Vec::new();
             while !run.done() {
                 let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();
+                assert!(
+                    !v.encoded,
+                    "the evaluator has encoded every view of its episodes"
+                );
                 live.push(v.action);
                 let maps = v.maps.expect("a policy step has maps");
                 for m in [&maps.p, &maps.p_g, &maps.p_a, &maps.p_m] {

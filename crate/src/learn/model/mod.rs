@@ -251,30 +251,76 @@ impl Policy {
         self.step_through(features, words, state, dropout, path)
     }
 
+    /// The step's attention maps alone, without the LSTM and the heads: the maps are computed
+    /// from the previous state, before the recurrent core. The page shows θ_0's maps beside an
+    /// adapted policy's this way, at the cost of the attention only.
+    pub fn attention_maps(
+        &self,
+        features: Tensor<3>,
+        words: Tensor<2>,
+        state: &Recurrent,
+    ) -> AttentionMaps {
+        let mut path = LinearPath {
+            tape: None,
+            deltas: None,
+        };
+        self.embed(features, words, state, Dropout::Off, &mut path)
+            .1
+    }
+
     fn step_through(
         &self,
         features: Tensor<3>,
         words: Tensor<2>,
         state: &Recurrent,
-        mut dropout_rng: Dropout,
+        dropout_rng: Dropout,
         path: LinearPath,
     ) -> StepOutput {
         let mut tape = path;
+        let (x, maps) = self.embed(features, words, state, dropout_rng, &mut tape);
+        let (h, c) = self
+            .lstm
+            .forward(x, state.h.clone(), state.c.clone(), &mut tape);
+        let logits = self.actor.forward_taped(h.clone(), &mut tape);
+        let value = self.critic.forward_taped(h.clone(), &mut tape);
+        let probs = softmax(logits.clone(), 1);
+        StepOutput {
+            logits,
+            value,
+            state: Recurrent {
+                h,
+                c,
+                prev_probs: probs,
+            },
+            maps,
+        }
+    }
+
+    /// The LSTM's input and the step's attention maps: the attended embedding (eqs. 2–9), the
+    /// baseline's convolutional joint embedding, or the MHA ablation's.
+    fn embed(
+        &self,
+        features: Tensor<3>,
+        words: Tensor<2>,
+        state: &Recurrent,
+        mut dropout_rng: Dropout,
+        tape: &mut LinearPath,
+    ) -> (Tensor<2>, AttentionMaps) {
         let [b, _, _] = features.dims();
         let device = features.device();
         let (x, maps) = if let Some(att) = &self.attention {
-            let s = att.w_v.forward_taped(features, &mut tape);
+            let s = att.w_v.forward_taped(features, tape);
             let s_hat = dropout(l2_normalise(s.clone()), &mut dropout_rng);
             let mut potential = |w: &Option<Dense>, q: Tensor<2>| {
                 w.as_ref().map(|w| {
-                    cosine_potential(s_hat.clone(), l2_normalise(w.forward_taped(q, &mut tape)))
+                    cosine_potential(s_hat.clone(), l2_normalise(w.forward_taped(q, tape)))
                 })
             };
             let phi_g = potential(&att.w_g, words);
             let phi_a = potential(&att.w_a, state.prev_probs.clone());
             let phi_m = potential(&att.w_m, state.h.clone());
             let beta = match &att.w_beta {
-                Some(w) => w.forward_taped(state.h.clone(), &mut tape),
+                Some(w) => w.forward_taped(state.h.clone(), tape),
                 None => Tensor::ones([b, 3], &device),
             };
             let p = fused_attention([phi_g.clone(), phi_a.clone(), phi_m.clone()], beta.clone());
@@ -308,21 +354,18 @@ impl Policy {
             )
         } else if let Some(base) = &self.baseline {
             let v = dropout(
-                relu(base.conv1.forward_taped(features, &mut tape)),
+                relu(base.conv1.forward_taped(features, tape)),
                 &mut dropout_rng,
             );
-            let w = relu(base.word.forward_taped(words, &mut tape))
+            let w = relu(base.word.forward_taped(words, tape))
                 .unsqueeze_dim::<3>(1)
                 .repeat_dim(1, CELLS);
-            let a = relu(
-                base.action
-                    .forward_taped(state.prev_probs.clone(), &mut tape),
-            )
-            .unsqueeze_dim::<3>(1)
-            .repeat_dim(1, CELLS);
+            let a = relu(base.action.forward_taped(state.prev_probs.clone(), tape))
+                .unsqueeze_dim::<3>(1)
+                .repeat_dim(1, CELLS);
             let joint = Tensor::cat(vec![v, w, a], 2);
             let x = dropout(
-                relu(base.conv2.forward_taped(joint, &mut tape)),
+                relu(base.conv2.forward_taped(joint, tape)),
                 &mut dropout_rng,
             )
             .reshape([b, CELLS * 64]);
@@ -339,24 +382,9 @@ impl Policy {
             )
         } else {
             let mha = self.mha.as_ref().expect("one embedding per policy");
-            self.mha_embed(mha, features, words, state, dropout_rng, &mut tape)
+            self.mha_embed(mha, features, words, state, dropout_rng, tape)
         };
-        let (h, c) = self
-            .lstm
-            .forward(x, state.h.clone(), state.c.clone(), &mut tape);
-        let logits = self.actor.forward_taped(h.clone(), &mut tape);
-        let value = self.critic.forward_taped(h.clone(), &mut tape);
-        let probs = softmax(logits.clone(), 1);
-        StepOutput {
-            logits,
-            value,
-            state: Recurrent {
-                h,
-                c,
-                prev_probs: probs,
-            },
-            maps,
-        }
+        (x, maps)
     }
 
     /// The MHA ablation: queries g, a, m attend over the cells with 4 heads; the three attended
@@ -586,6 +614,27 @@ mod tests {
             let probs = vec2(softmax(out.logits, 1));
             for row in probs.chunks(Action::COUNT) {
                 assert!((row.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn attention_maps_alone_are_the_steps_maps() {
+        let d = device();
+        for kind in ModelKind::ALL {
+            let p = policy(kind, &d);
+            let st = warm_state(&p, 3, &d);
+            let (f, w) = (random([3, CELLS, DV], 4, &d), random2([3, DW], 5, &d));
+            let step = p.step(f.clone(), w.clone(), &st, None).maps;
+            let alone = p.attention_maps(f, w, &st);
+            for (a, b) in [
+                (step.p, alone.p),
+                (step.p_g, alone.p_g),
+                (step.p_a, alone.p_a),
+                (step.p_m, alone.p_m),
+                (step.beta, alone.beta),
+            ] {
+                assert_eq!(vec2(a), vec2(b), "{}", kind.name());
             }
         }
     }
