@@ -181,13 +181,7 @@ impl Navigator {
     ) -> Result<String, JsError> {
         let report = self
             .app
-            .evaluate(agent, split, limit.map(|l| l as usize), |done, total| {
-                let _ = progress.call2(
-                    &JsValue::NULL,
-                    &JsValue::from(done as u32),
-                    &JsValue::from(total as u32),
-                );
-            })
+            .evaluate(agent, split, limit.map(|l| l as usize), reporter(progress))
             .map_err(js_err)?;
         Ok(serde_json::to_string_pretty(&report).expect("report serialises"))
     }
@@ -212,13 +206,7 @@ impl Navigator {
                 limit.map(|l| l as usize),
                 share as usize,
                 shares as usize,
-                |done, total| {
-                    let _ = progress.call2(
-                        &JsValue::NULL,
-                        &JsValue::from(done as u32),
-                        &JsValue::from(total as u32),
-                    );
-                },
+                reporter(progress),
             )
             .map_err(js_err)?;
         Ok(serde_json::to_string(&outcomes).expect("outcomes serialise"))
@@ -239,5 +227,17 @@ impl Navigator {
         let report =
             App::report_of(agent, split, limit.map(|l| l as usize), &outcomes).map_err(js_err)?;
         Ok(serde_json::to_string_pretty(&report).expect("report serialises"))
+    }
+}
+
+/// `progress(done, total)` in JavaScript, as the evaluator calls it (a throwing callback does
+/// not stop the evaluation).
+fn reporter(progress: &js_sys::Function) -> impl FnMut(usize, usize) + '_ {
+    |done, total| {
+        let _ = progress.call2(
+            &JsValue::NULL,
+            &JsValue::from(done as u32),
+            &JsValue::from(total as u32),
+        );
     }
 }
