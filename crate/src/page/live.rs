@@ -111,6 +111,9 @@ pub struct LiveRun {
     success: bool,
     /// An adaptive policy's adaptation of this episode.
     adapting: Option<Adapting>,
+    /// ‖θ_k − θ_0‖, computed when an inner step changes θ_k: through the low-rank parts' Gram
+    /// matrices it costs more than the policy's step, so not on every step.
+    adapted_norm: f32,
 }
 
 impl LiveRun {
@@ -144,6 +147,7 @@ impl LiveRun {
             done: false,
             success: false,
             adapting: None,
+            adapted_norm: 0.0,
         })
     }
 
@@ -305,12 +309,13 @@ impl LiveRun {
                     vec![(&self.world, &mut *adapting)],
                     &autodiff_of(&device),
                 );
+                self.adapted_norm = adapting.delta.norm();
             }
             adaptation = Some(AdaptView {
                 inner_step,
                 inner_steps: adapting.delta.inner_steps,
                 learned_loss: adapting.last_loss,
-                adapted_norm: adapting.delta.norm(),
+                adapted_norm: self.adapted_norm,
             });
         }
         let view = self.view_of(Some(action), step.info.action_ok, probs, maps, adaptation);
