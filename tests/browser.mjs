@@ -234,6 +234,35 @@ try {
   const workerMemory = Number(await page.getAttribute('#eval-table', 'data-memory'));
   console.log(`figures: median agent step on a new view (render + encode + policy) ${figures.newView.toFixed(2)} ms over ${figures.views[0]} steps, on a view seen before (policy, features cached) ${figures.seenView.toFixed(2)} ms over ${figures.views[1]}`);
   console.log(`figures: median policy step ${figures.step.toFixed(2)} ms; median page update per agent (step + view + overlay + charts + map) ${figures.update.toFixed(2)} ms; wasm memory: page ${(figures.memory / 2 ** 20).toFixed(1)} MiB, evaluator worker ${(workerMemory / 2 ** 20).toFixed(1)} MiB`);
+  // The step alone, in a loop once the page is idle (nothing loading, drawing or evaluating
+  // beside it): ours and ours-adaptive-int8 play test episodes 300–309 (which nothing above
+  // played) twice; the second pass is on views seen before (the policy's step, features cached).
+  const loop = await page.evaluate(() => {
+    const median = (a) => { const t = a.slice().sort((x, y) => x - y); return t[Math.floor(t.length / 2)]; };
+    const s = window.spatialNav;
+    const out = {};
+    for (const agent of ['ours', 'ours-adaptive-int8']) {
+      const times = { fresh: [], seen: [] };
+      for (const pass of [0, 1]) {
+        for (let i = 300; i < 310; i++) {
+          const run = s.nav.startFixed(agent, 'test', i);
+          for (;;) {
+            const t = performance.now();
+            const v = JSON.parse(s.nav.step(run));
+            const ms = performance.now() - t;
+            if (pass === 1) times.seen.push(ms); else if (v.encoded) times.fresh.push(ms);
+            if (v.done) break;
+          }
+          s.nav.close(run);
+        }
+      }
+      out[agent] = { fresh: median(times.fresh), seen: median(times.seen), steps: times.seen.length };
+    }
+    return out;
+  });
+  for (const [agent, f] of Object.entries(loop)) {
+    console.log(`figures: ${agent}'s step in a loop on the idle page: median ${f.seen.toFixed(2)} ms on a view seen before (${f.steps} steps), ${f.fresh?.toFixed(2) ?? 'n/a'} ms on a new one`);
+  }
   if (process.env.FULL_EVAL) {
     await page.selectOption('#eval-limit', '');
     const t = Date.now();
