@@ -191,6 +191,15 @@ expect_error "weights are for model 'ours', not 'baseline'" \
 head -c 1000 "$smoke/weights/ours.bpk" > "$smoke/weights/cut.bpk"
 cp "$smoke/weights/ours.json" "$smoke/weights/cut.json"
 expect_error "corrupt or truncated" cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/cut.json" --sample 4
+# The page's int8 storage of a trained policy: written by eval quantise beside it and listed,
+# scored by eval under its own name, and not quantised twice.
+cargo run --release --quiet --bin eval -- quantise "$smoke/weights/ours.json" >/dev/null
+grep -q '"ours-int8"' "$smoke/weights/index.json" || fail "eval quantise did not list ours-int8"
+cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/ours-int8.json" --split test --sample 8 \
+  --json "$smoke/eval_int8.json" >/dev/null
+node -e 'const r = require(process.argv[1]); if (r.episodes !== 8 || r.agent !== "ours-int8") process.exit(1)' "$PWD/$smoke/eval_int8.json" ||
+  fail "the int8 smoke model's report is not 8 episodes of ours-int8"
+expect_error "already quantised" cargo run --release --quiet --bin eval -- quantise "$smoke/weights/ours-int8.json"
 expect_error "unknown update 'sometimes'" cargo run --release --quiet --bin train -- --update sometimes
 expect_error "the learning rate must be in (0, 1)" cargo run --release --quiet --bin train -- --lr 0
 expect_error "unknown model 'nope'" cargo run --release --quiet --bin train -- --model nope
