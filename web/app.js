@@ -215,8 +215,8 @@ function setupControls() {
   $('agent-a').value = first;
   // Side by side compares the default agent with another trained model (its int8 weights when
   // shipped, the lighter download), else with random.
-  const model = (n) => n.replace(/-int8$/, '');
-  const others = state.policies.filter((p) => model(p.name) !== model(first));
+  const firstModel = state.policies.find((p) => p.name === first)?.model;
+  const others = state.policies.filter((p) => p.model !== firstModel);
   const rival = (others.find((p) => p.int8) ?? others[0])?.name;
   $('agent-b').value = rival ?? 'random';
   $('eval-agent').value = first;
@@ -575,7 +575,7 @@ function runEvaluator() {
   let failed = false;
   const finish = (memory) => {
     const secs = (performance.now() - started) / 1000;
-    const report = state.nav.reportOf(agent, split, limit, `[${outcomes.map((o) => o.slice(1, -1)).filter(Boolean).join(',')}]`);
+    const report = state.nav.reportOf(agent, split, limit, JSON.stringify(outcomes.flatMap((o) => JSON.parse(o))));
     $('eval-status').textContent = `done in ${secs.toFixed(1)} s (${shares} worker${shares > 1 ? 's' : ''})`;
     $('eval-table').innerHTML = reportTable(JSON.parse(report));
     $('eval-table').dataset.report = report;

@@ -24,6 +24,14 @@ impl Quantisation {
             Quantisation::Int8PerColumn => "-int8",
         }
     }
+
+    /// The model a policy's name names, whatever its storage (`ours-adaptive-int8` and
+    /// `ours-adaptive` both name `ours-adaptive`).
+    pub fn model_name(policy_name: &str) -> &str {
+        policy_name
+            .strip_suffix(Quantisation::Int8PerColumn.name_suffix())
+            .unwrap_or(policy_name)
+    }
 }
 
 /// Matrices smaller than this stay f32: the actor, critic, attention and word maps are a few
@@ -204,6 +212,16 @@ mod tests {
                 (n, d, dims, b.to_vec())
             })
             .collect()
+    }
+
+    #[test]
+    fn a_policy_name_names_its_model_whatever_the_storage() {
+        assert_eq!(
+            Quantisation::model_name("ours-adaptive-int8"),
+            "ours-adaptive"
+        );
+        assert_eq!(Quantisation::model_name("ours-adaptive"), "ours-adaptive");
+        assert_eq!(Quantisation::model_name("int8"), "int8");
     }
 
     #[test]

@@ -11,6 +11,7 @@ use crate::image::Image;
 use crate::live::{Driver, LiveRun, StepView};
 use crate::metrics::{Outcome, Report};
 use crate::model::{ModelConfig, Policy, Recurrent};
+use crate::quantise::Quantisation;
 use crate::render::Frame;
 use crate::rng::Rng;
 use crate::rollout::{run_policy_episodes, FeatureCache};
@@ -39,6 +40,8 @@ struct LoadedPolicy {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PolicyInfo {
     pub name: String,
+    /// The model's name, the same for its f32 and int8 weights (side by side compares two).
+    pub model: String,
     pub parameters: usize,
     pub training_episodes: u64,
     pub best_val_success: Option<f64>,
@@ -118,6 +121,7 @@ impl App {
             .ok_or("policy manifest: no model (is this an encoder's manifest?)")?;
         Ok(PolicyInfo {
             name: m.policy_name().expect("a policy manifest has a model"),
+            model: config.name(),
             parameters: m.parameters,
             training_episodes: m.training_episodes,
             best_val_success: m.best_val_success,
@@ -142,6 +146,7 @@ impl App {
             .map_err(|e| format!("policy weights: {e}"))?;
         let info = PolicyInfo {
             name: m.policy_name().expect("a loaded policy has a model"),
+            model: policy.config.name(),
             parameters: policy.num_params(),
             training_episodes: m.training_episodes,
             best_val_success: m.best_val_success,
@@ -208,9 +213,7 @@ impl App {
             "human" => Driver::Human,
             name => {
                 if !self.policies.contains_key(name) {
-                    let int8 = crate::quantise::Quantisation::Int8PerColumn.name_suffix();
-                    let model = name.strip_suffix(int8).unwrap_or(name);
-                    if !ModelConfig::is_policy_name(model) {
+                    if !ModelConfig::is_policy_name(Quantisation::model_name(name)) {
                         return Err(format!(
                             "unknown agent '{name}' (expected one of: {})",
                             self.agents().join(", ")
