@@ -4,8 +4,9 @@
 
 use crate::catalog::ObjectClass;
 use crate::observe::{GRID_CELLS, OBS_SIZE};
+use burn::module::Param;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
-use burn::nn::PaddingConfig2d;
+use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 use burn::tensor::TensorData;
@@ -86,9 +87,13 @@ impl Encoder {
     /// Every supervision output: class logits and depth as [`Encoder::predict`], and the
     /// visibility head's logits [N, 49, classes] when the encoder has one.
     pub fn predict_all(&self, x: Tensor<4>) -> (Tensor<3>, Tensor<2>, Option<Tensor<3>>) {
-        let [n, _, _, _] = x.dims();
+        self.heads(self.grid(x))
+    }
+
+    /// The supervision heads on a feature grid [N, d_v, 7, 7] ([`Encoder::predict_all`]).
+    fn heads(&self, grid: Tensor<4>) -> (Tensor<3>, Tensor<2>, Option<Tensor<3>>) {
+        let [n, _, _, _] = grid.dims();
         let cells = GRID_CELLS * GRID_CELLS;
-        let grid = self.grid(x);
         let visible = self.visible.as_ref().map(|v| {
             v.forward(grid.clone())
                 .reshape([n, ObjectClass::count(), cells])
@@ -125,6 +130,79 @@ impl Encoder {
             .into_data()
             .try_to_vec::<f32>()
             .expect("f32 features")
+    }
+}
+
+/// The encoder as pretraining trains it: a batch norm after each of the five 3×3 convs (before
+/// its ReLU), which a plain CNN of this depth needs to train in the minutes allowed (without,
+/// it was still underfitting its training frames after 130k of them). Frozen, each batch norm is
+/// an affine map per channel and folds into its conv ([`TrainingEncoder::folded`]), so the
+/// policies, the page and every saved encoder see a plain [`Encoder`].
+#[derive(Module, Debug)]
+pub struct TrainingEncoder {
+    pub convs: Encoder,
+    pub norms: Vec<BatchNorm>,
+}
+
+impl TrainingEncoder {
+    pub fn new(device: &Device) -> TrainingEncoder {
+        let convs = Encoder::new(device);
+        let norms = [16, 32, 64, 128, 128]
+            .into_iter()
+            .map(|c| BatchNormConfig::new(c).init(device))
+            .collect();
+        TrainingEncoder { convs, norms }
+    }
+
+    /// [`Encoder::grid`] with the batch norms (batch statistics on an autodiff device, running
+    /// statistics otherwise).
+    pub fn grid(&self, x: Tensor<4>) -> Tensor<4> {
+        let e = &self.convs;
+        let mut x = x;
+        for (conv, norm) in [&e.c1, &e.c2, &e.c3, &e.c4, &e.c5]
+            .into_iter()
+            .zip(&self.norms)
+        {
+            x = relu(norm.forward(conv.forward(x)));
+        }
+        relu(e.feat.forward(x))
+    }
+
+    /// [`Encoder::predict_all`] with the batch norms.
+    pub fn predict_all(&self, x: Tensor<4>) -> (Tensor<3>, Tensor<2>, Option<Tensor<3>>) {
+        self.convs.heads(self.grid(x))
+    }
+
+    /// The plain encoder that computes what this one computes with its running statistics:
+    /// each conv's output channel o scaled by γ_o / √(var_o + ε) and shifted to
+    /// β_o − mean_o · γ_o / √(var_o + ε). Call it on the frozen module (`valid()`).
+    pub fn folded(self) -> Encoder {
+        let TrainingEncoder { mut convs, norms } = self;
+        let fold = |conv: &mut Conv2d, norm: &BatchNorm| {
+            let scale = norm.gamma.val() / (norm.running_var.value() + norm.epsilon as f32).sqrt();
+            let shift = norm.beta.val() - norm.running_mean.value() * scale.clone();
+            let [c_out, _, _, _] = conv.weight.dims();
+            let w = conv.weight.val() * scale.clone().reshape([c_out, 1, 1, 1]);
+            let b = match &conv.bias {
+                Some(b) => b.val() * scale + shift,
+                None => shift,
+            };
+            conv.weight = Param::from_tensor(w);
+            conv.bias = Some(Param::from_tensor(b));
+        };
+        for (conv, norm) in [
+            &mut convs.c1,
+            &mut convs.c2,
+            &mut convs.c3,
+            &mut convs.c4,
+            &mut convs.c5,
+        ]
+        .into_iter()
+        .zip(&norms)
+        {
+            fold(conv, norm);
+        }
+        convs
     }
 }
 
@@ -212,6 +290,59 @@ pub fn visibility_loss(logits: Tensor<3>, visible: Tensor<3>) -> Tensor<1> {
 mod tests {
     use super::*;
     use crate::rng::Rng;
+
+    #[test]
+    fn folded_batch_norms_compute_what_the_trained_encoder_computes() {
+        let device = Device::flex();
+        let ad = device.clone().autodiff();
+        let mut rng = Rng::new(4);
+        let n = 4;
+        let frames: Vec<f32> = (0..n * 3 * OBS_SIZE * OBS_SIZE)
+            .map(|_| rng.range(-1.0, 1.0))
+            .collect();
+        let x = |d: &Device| {
+            Tensor::<4>::from_data(
+                TensorData::new(frames.clone(), [n, 3, OBS_SIZE, OBS_SIZE]),
+                d,
+            )
+        };
+        // Three training-mode passes move the running statistics off their start (0 and 1),
+        // so that the fold has real statistics to fold.
+        let trained = TrainingEncoder::new(&ad);
+        for _ in 0..3 {
+            let _ = trained.grid(x(&ad) * 3.0 + 0.5);
+        }
+        let frozen = trained.valid();
+        let mean = frozen.norms[0]
+            .running_mean
+            .value()
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        assert!(
+            mean.iter().any(|m| m.abs() > 1e-3),
+            "running statistics never moved"
+        );
+        let expected = frozen.predict_all(x(&device));
+        let plain = frozen.folded();
+        let got = plain.predict_all(x(&device));
+        let vec3 = |t: Tensor<3>| t.into_data().try_to_vec::<f32>().unwrap();
+        for (a, b) in [
+            (vec3(expected.0), vec3(got.0)),
+            (
+                vec3(expected.1.unsqueeze_dim(2)),
+                vec3(got.1.unsqueeze_dim(2)),
+            ),
+            (vec3(expected.2.unwrap()), vec3(got.2.unwrap())),
+        ] {
+            let worst = a
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| (x - y).abs() / (1.0 + x.abs()))
+                .fold(0.0f32, f32::max);
+            assert!(worst < 1e-4, "folded output differs by {worst}");
+        }
+    }
 
     #[test]
     fn normalising_gives_unit_rms_features_and_keeps_predictions() {

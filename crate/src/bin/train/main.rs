@@ -122,8 +122,9 @@ struct Args {
     /// Only train on the first N training scenes of each room type (quick runs, tests).
     #[arg(long)]
     scenes_per_room: Option<u32>,
-    /// Frames for encoder pretraining (train scenes) and its validation (val scenes).
-    #[arg(long, default_value_t = 16_000)]
+    /// Encoder pretraining frames per epoch, rendered afresh each epoch at new poses of the
+    /// training scenes (at least 32, one Adam batch).
+    #[arg(long, default_value_t = 12_000, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(32..))]
     encoder_frames: usize,
     /// Only redraw <run-dir>/curve.svg from its log.jsonl (title from --model and --seed), then exit.
     #[arg(long)]
@@ -132,8 +133,9 @@ struct Args {
     /// at first, rising linearly to 30, then SAVN's uniform draw (0 = no curriculum).
     #[arg(long, default_value_t = 0.5, value_name = "FRACTION")]
     curriculum: f64,
-    /// Encoder pretraining epochs.
-    #[arg(long, default_value_t = 8)]
+    /// Encoder pretraining epochs (at least 1): with 12,000 frames each, 15 took 16.7 minutes on
+    /// this 2-core machine (docs/TRAINING.md, "Encoder").
+    #[arg(long, default_value_t = 15, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     encoder_epochs: usize,
 }
 
@@ -294,7 +296,7 @@ fn run(args: Args) -> Result<(), String> {
             let mut m = Manifest::new(ArtifactKind::Encoder, &bytes, enc.num_params());
             m.encoder_val = Some((acc, mae));
             m.encoder_visibility_head = enc.visible.is_some();
-            m.training_episodes = args.encoder_frames as u64;
+            m.training_episodes = (args.encoder_frames * args.encoder_epochs) as u64;
             write_artifact(&args.out, "encoder", &m, &bytes)?;
             println!(
                 "encoder: validation target-visibility AUC {acc:.2}%, depth MAE {mae:.3} m; saved to {}",
