@@ -37,7 +37,7 @@ ENCODER=${ENCODER:-web/weights}                # folder holding the frozen encod
 # The paper's rows: seeds 1 and 2 for ours and the baseline, seed 1 for the ablations and for
 # ours-a3c (ours trained by 2 asynchronous workers of 6 episodes each; it uses both cores, so it
 # runs alone, after the others).
-SYSTEMS=${SYSTEMS:-"ours baseline no-target no-action no-memory beta1 mha concat ours-a3c"}
+SYSTEMS=${SYSTEMS:-"ours baseline scene-prior no-target no-action no-memory beta1 mha concat ours-a3c"}
 SEEDS=${SEEDS:-"1 2"}
 ABLATION_SEEDS=${ABLATION_SEEDS:-"1"}
 

@@ -28,7 +28,7 @@ pub use page::web;
 pub use page::{app, live};
 pub use sim::{
     agents, catalog, checksum, env, episodes, generate, metrics, observe, render, rng, rules,
-    scene, world,
+    scene, scene_graph, world,
 };
 
 /// Worlds shared by tests: built once per process, in parallel.

@@ -49,8 +49,8 @@ enum Command {
     MinutesChart(MinutesArgs),
     /// Draw a scene's top-down map and a strip of egocentric frames (PNG).
     RenderScene(RenderArgs),
-    /// Regenerate the committed data (validation and test episodes, scene fingerprints); run
-    /// after a GENERATOR_VERSION bump.
+    /// Regenerate the committed data (validation and test episodes, scene fingerprints, the
+    /// Scene Prior agent's object graph); run after a GENERATOR_VERSION bump.
     WriteData(WriteDataArgs),
     /// Store a trained policy's weights as int8 (a quarter of the bytes, for the page) beside
     /// it, as NAME-int8.bpk and .json, listed in that folder's index.json. `eval --weights` and
@@ -643,6 +643,20 @@ fn write_data(args: WriteDataArgs) -> Result<(), String> {
     std::fs::write(&path, text + "\n")
         .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     println!("wrote {} ({} scenes)", path.display(), fingerprints.len());
+    let training: Vec<&spatial_nav::scene::Scene> = SceneId::all_in(Split::Train)
+        .iter()
+        .map(|id| &worlds[id].scene)
+        .collect();
+    let graph = spatial_nav::scene_graph::SceneGraph::from_scenes(&training);
+    let path = dir.join("scene_prior_graph.json");
+    std::fs::write(&path, graph.to_json())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    println!(
+        "wrote {} ({} classes, {} edges)",
+        path.display(),
+        graph.nodes.len(),
+        graph.edges.len()
+    );
     for split in [Split::Val, Split::Test] {
         let list: Vec<Arc<World>> = SceneId::all_in(split)
             .iter()

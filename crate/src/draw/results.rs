@@ -24,6 +24,12 @@ pub const PAPER_ROWS: &[PaperRow] = &[
         numbers: None,
     },
     PaperRow {
+        system: "scene-prior",
+        label: "Scene Prior",
+        table: 1,
+        numbers: Some([15.47, 35.13, 11.37, 22.25]),
+    },
+    PaperRow {
         system: "baseline",
         label: "Non-adaptive A3C (SAVN's baseline)",
         table: 1,

@@ -15,4 +15,5 @@ pub mod render;
 pub mod rng;
 pub mod rules;
 pub mod scene;
+pub mod scene_graph;
 pub mod world;

@@ -47,7 +47,7 @@ use updates::UpdateSource;
     about = "Train the encoder and a navigation policy with A2C (SPEC §4-5); export weights for the page"
 )]
 struct Args {
-    /// Policy: ours, baseline, no-target, no-action, no-memory, beta1, mha, concat.
+    /// Policy: ours, baseline, no-target, no-action, no-memory, beta1, mha, concat, scene-prior.
     #[arg(long, default_value = "ours", value_parser = ModelKind::parse)]
     model: ModelKind,
     /// Seed of the policy's initialisation, dropout and the training episode stream.
@@ -265,6 +265,11 @@ fn run(args: Args) -> Result<(), String> {
             "--adapt trains with the paper's rounds (one step per episode's meta-gradient): pass --update rounds".into(),
         );
     }
+    if args.adapt && args.model == ModelKind::ScenePrior {
+        return Err(
+            "--adapt: Scene Prior is non-adaptive, as in the paper and SAVN; drop --adapt".into(),
+        );
+    }
     if !(0.0..=1.0).contains(&args.curriculum) {
         return Err(format!(
             "--curriculum is a fraction of the episode budget in 0..=1, not {}",
@@ -442,6 +447,13 @@ fn train_policy(
         mut progress,
         resumed,
     } = start_run(args, kind, &config, &run_dir, encoder_sha, words, &ad)?;
+    // A fresh Scene Prior policy takes its frozen inputs (the class head, the node words) from
+    // this run's encoder and words; a resumed one holds them already.
+    let policy = if resumed {
+        policy
+    } else {
+        policy.with_scene_prior_inputs(&encoder, words)
+    };
     let params = policy.num_params();
     eprintln!("model {}: {} parameters", kind.name(), params);
     let run = PolicyRun {

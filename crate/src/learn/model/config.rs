@@ -16,10 +16,13 @@ pub enum ModelKind {
     Beta1,
     Mha,
     Concat,
+    /// Scene Prior (Yang et al. 2018, as SAVN builds it): the baseline's embedding joined with a
+    /// graph branch over the object classes (`scene_prior.rs`).
+    ScenePrior,
 }
 
 impl ModelKind {
-    pub const ALL: [ModelKind; 8] = [
+    pub const ALL: [ModelKind; 9] = [
         ModelKind::Ours,
         ModelKind::Baseline,
         ModelKind::NoTarget,
@@ -28,6 +31,7 @@ impl ModelKind {
         ModelKind::Beta1,
         ModelKind::Mha,
         ModelKind::Concat,
+        ModelKind::ScenePrior,
     ];
 
     pub fn name(self) -> &'static str {
@@ -40,6 +44,7 @@ impl ModelKind {
             ModelKind::Beta1 => "beta1",
             ModelKind::Mha => "mha",
             ModelKind::Concat => "concat",
+            ModelKind::ScenePrior => "scene-prior",
         }
     }
 
@@ -63,10 +68,15 @@ impl ModelKind {
         }
     }
 
-    /// Whether the model attends over the 7 × 7 grid (every model but the baseline, whose
-    /// attention maps are uniform placeholders).
+    /// Whether the model attends over the 7 × 7 grid (every model but the baseline and Scene
+    /// Prior, whose attention maps are uniform placeholders).
     pub fn has_spatial_attention(self) -> bool {
-        self != ModelKind::Baseline
+        !matches!(self, ModelKind::Baseline | ModelKind::ScenePrior)
+    }
+
+    /// Whether the model is SAVN's baseline embedding, alone or with the Scene Prior graph.
+    pub fn has_baseline_embedding(self) -> bool {
+        matches!(self, ModelKind::Baseline | ModelKind::ScenePrior)
     }
 
     /// The LSTM's input width d_in.
@@ -74,6 +84,7 @@ impl ModelKind {
         match self {
             ModelKind::Concat => 3 * CELLS * EMBED,
             ModelKind::Mha => EMBED,
+            ModelKind::ScenePrior => CELLS * EMBED + super::scene_prior::GRAPH_OUT,
             _ => CELLS * EMBED,
         }
     }

@@ -78,6 +78,57 @@ impl Dense {
     }
 }
 
+/// A linear map without a bias: `x·W` (the Scene Prior agent's graph layers, SAVN's
+/// `Linear(bias=False)`, and its trainable adjacency).
+#[derive(Module, Debug)]
+pub struct BiasFree {
+    pub weight: Param<Tensor<2>>,
+}
+
+impl BiasFree {
+    /// SAVN's `weights_init` (uniform ±√(6/(fan_in+fan_out))).
+    pub(super) fn uniform(rng: &mut Rng, d_in: usize, d_out: usize, device: &Device) -> BiasFree {
+        let bound = (6.0 / (d_in + d_out) as f32).sqrt();
+        let w: Vec<f32> = (0..d_in * d_out)
+            .map(|_| rng.range(-bound, bound))
+            .collect();
+        BiasFree::from_values(w, d_in, d_out, device)
+    }
+
+    pub(super) fn from_values(w: Vec<f32>, d_in: usize, d_out: usize, device: &Device) -> BiasFree {
+        BiasFree {
+            weight: Param::from_tensor(Tensor::from_data(
+                TensorData::new(w, [d_in, d_out]),
+                device,
+            )),
+        }
+    }
+
+    /// [`BiasFree::uniform`] with every weight's magnitude: uniform on [0, √(6/(fan_in+fan_out))].
+    pub(super) fn uniform_non_negative(
+        rng: &mut Rng,
+        d_in: usize,
+        d_out: usize,
+        device: &Device,
+    ) -> BiasFree {
+        let bound = (6.0 / (d_in + d_out) as f32).sqrt();
+        let w: Vec<f32> = (0..d_in * d_out)
+            .map(|_| rng.range(-bound, bound).abs())
+            .collect();
+        BiasFree::from_values(w, d_in, d_out, device)
+    }
+
+    /// `x·W`, through the tape when there is one, with the row's adapted weight when there is
+    /// one.
+    pub fn forward_taped<const D: usize>(&self, x: Tensor<D>, path: &mut LinearPath) -> Tensor<D> {
+        let y = match path.tape.as_deref_mut() {
+            Some(t) => t.linear_without_bias(&self.weight, x.clone()),
+            None => burn::tensor::module::linear(x.clone(), self.weight.val(), None),
+        };
+        path.adapted(y, &self.weight, None, x)
+    }
+}
+
 /// Standard normal by Box–Muller from the portable stream.
 fn gaussian(rng: &mut Rng) -> f32 {
     let u1 = rng.unit_f32().max(1e-7);

@@ -15,14 +15,16 @@ mod config;
 mod deltas;
 mod layers;
 mod learned_loss;
+mod scene_prior;
 pub use attention::*;
 pub use config::{Adaptation, ModelConfig, ModelKind};
 pub use deltas::{BatchDeltas, LinearPath, RowDelta};
-pub use layers::{Dense, LstmCell};
+pub use layers::{BiasFree, Dense, LstmCell};
 pub use learned_loss::{
     learned_interaction_loss, learned_loss_directional, learned_loss_with_slopes, LeakySlopes,
     LearnedLoss, WINDOW,
 };
+pub use scene_prior::ScenePriorGraph;
 
 /// Cells of the 7×7 grid.
 pub const CELLS: usize = 49;
@@ -39,6 +41,8 @@ pub struct Policy {
     pub attention: Option<SpatialAttention>,
     pub baseline: Option<BaselineEmbed>,
     pub mha: Option<MhaEmbed>,
+    /// Scene Prior's graph branch (beside the baseline's embedding).
+    pub scene_prior: Option<ScenePriorGraph>,
     pub lstm: LstmCell,
     pub actor: Dense,
     pub critic: Dense,
@@ -135,7 +139,7 @@ impl Policy {
             w_beta: (config.kind != ModelKind::Beta1 && config.kind != ModelKind::Concat)
                 .then(|| Dense::uniform(&mut rng, HIDDEN, 3, device)),
         });
-        let baseline = (config.kind == ModelKind::Baseline).then(|| BaselineEmbed {
+        let baseline = config.kind.has_baseline_embedding().then(|| BaselineEmbed {
             conv1: Dense::uniform(&mut rng, dv, 64, device),
             word: Dense::uniform(&mut rng, dw, 64, device),
             action: Dense::uniform(&mut rng, Action::COUNT, 10, device),
@@ -151,6 +155,8 @@ impl Policy {
             v: Dense::uniform(&mut rng, EMBED, EMBED, device),
             out: Dense::uniform(&mut rng, EMBED, EMBED, device),
         });
+        let scene_prior = (config.kind == ModelKind::ScenePrior)
+            .then(|| ScenePriorGraph::new(&mut rng, dv, dw, device));
         let lstm = LstmCell::new(&mut rng, config.kind.lstm_input(), device);
         let actor = Dense::normalised_columns(&mut rng, HIDDEN, Action::COUNT, 0.01, device);
         let critic = Dense::normalised_columns(&mut rng, HIDDEN, 1, 1.0, device);
@@ -162,6 +168,7 @@ impl Policy {
             attention,
             baseline,
             mha,
+            scene_prior,
             lstm,
             actor,
             critic,
@@ -184,6 +191,27 @@ impl Policy {
             }
         }
         self.map(&mut Numbered(0))
+    }
+
+    /// A Scene Prior policy with the run's frozen inputs, `encoder`'s class head and `words`'
+    /// node vectors (a fresh policy holds placeholders); any other policy as it is.
+    pub fn with_scene_prior_inputs(
+        mut self,
+        encoder: &crate::encoder::Encoder,
+        words: &crate::words::WordVectors,
+    ) -> Policy {
+        if let Some(graph) = self.scene_prior.take() {
+            self.scene_prior = Some(graph.inputs_from(encoder, words));
+        }
+        self
+    }
+
+    /// The parameters no gradient reaches: Scene Prior's frozen inputs (none elsewhere).
+    pub fn frozen_parameters(&self) -> Vec<burn::module::ParamId> {
+        self.scene_prior
+            .as_ref()
+            .map(|g| g.frozen_ids().to_vec())
+            .unwrap_or_default()
     }
 
     /// This policy made adaptive: `adaptation` and a freshly initialised learned loss φ
@@ -353,6 +381,7 @@ impl Policy {
                 },
             )
         } else if let Some(base) = &self.baseline {
+            let graph_features = features.clone();
             let v = dropout(
                 relu(base.conv1.forward_taped(features, tape)),
                 &mut dropout_rng,
@@ -369,6 +398,10 @@ impl Policy {
                 &mut dropout_rng,
             )
             .reshape([b, CELLS * 64]);
+            let x = match &self.scene_prior {
+                Some(graph) => Tensor::cat(vec![x, graph.embed(graph_features, tape)], 1),
+                None => x,
+            };
             let uniform = Tensor::ones([b, CELLS], &device) / CELLS as f32;
             (
                 x,
@@ -789,12 +822,16 @@ mod tests {
 
     struct GradCheck<'a> {
         grads: &'a burn::optim::GradientsParams,
+        frozen: Vec<ParamId>,
         zero: Vec<String>,
         total: usize,
     }
 
     impl ModuleVisitor for GradCheck<'_> {
         fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+            if self.frozen.contains(&p.id) {
+                return;
+            }
             self.total += 1;
             let nonzero = self
                 .grads
@@ -833,6 +870,7 @@ mod tests {
             let grads = burn::optim::GradientsParams::from_grads(loss.unwrap().backward(), &p);
             let mut check = GradCheck {
                 grads: &grads,
+                frozen: p.frozen_parameters(),
                 zero: Vec::new(),
                 total: 0,
             };
@@ -882,14 +920,22 @@ mod tests {
         loss.unwrap()
     }
 
-    /// Every parameter's gradient, flattened, by id.
+    /// Every trainable parameter's gradient, flattened, by id.
     fn plain_gradients(p: &Policy, loss: Tensor<1>) -> HashMap<ParamId, Vec<f32>> {
         struct Collect<'a> {
             grads: &'a burn::optim::GradientsParams,
+            frozen: Vec<ParamId>,
             out: HashMap<ParamId, Vec<f32>>,
         }
         impl ModuleVisitor for Collect<'_> {
             fn visit_float<const D: usize>(&mut self, p: &Param<Tensor<D>>) {
+                if self.frozen.contains(&p.id) {
+                    assert!(
+                        self.grads.get::<D>(p.id).is_none(),
+                        "a frozen parameter has a gradient"
+                    );
+                    return;
+                }
                 let g = self.grads.get::<D>(p.id).expect("plain gradient");
                 self.out.insert(p.id, flat(g));
             }
@@ -897,6 +943,7 @@ mod tests {
         let grads = burn::optim::GradientsParams::from_grads(loss.backward(), p);
         let mut c = Collect {
             grads: &grads,
+            frozen: p.frozen_parameters(),
             out: HashMap::new(),
         };
         p.visit(&mut c);
@@ -941,7 +988,12 @@ mod tests {
     #[test]
     fn per_episode_gradients_equal_each_episodes_own_autodiff() {
         let d = device().autodiff();
-        for kind in [ModelKind::Ours, ModelKind::Baseline, ModelKind::Mha] {
+        for kind in [
+            ModelKind::Ours,
+            ModelKind::Baseline,
+            ModelKind::Mha,
+            ModelKind::ScenePrior,
+        ] {
             let p = policy(kind, &d);
             let mut tape = InputTape::default();
             let mut raw = rollout_loss(&p, &d, [1.0; 3], Some(&mut tape)).backward();
@@ -966,7 +1018,12 @@ mod tests {
     #[test]
     fn save_then_load_reproduces_outputs_bit_for_bit() {
         let d = device();
-        for kind in [ModelKind::Ours, ModelKind::Baseline, ModelKind::Mha] {
+        for kind in [
+            ModelKind::Ours,
+            ModelKind::Baseline,
+            ModelKind::Mha,
+            ModelKind::ScenePrior,
+        ] {
             let p = policy(kind, &d);
             let bytes = crate::artifacts::module_bytes(p.clone());
             let record =

@@ -1,0 +1,238 @@
+//! The Scene Prior agent's graph branch (Yang et al. 2018, as SAVN's `models/gcn.py` builds it;
+//! docs/ADAPTIVE.md §7): the image's class scores and each node's word vector, propagated over
+//! the object graph by three bias-free graph layers to one value per node, mapped to 512 and
+//! joined with the baseline's 3136-d embedding as the LSTM's input. The branch ignores the
+//! target and the action.
+
+use super::layers::{BiasFree, Dense};
+use super::LinearPath;
+use crate::catalog::ObjectClass;
+use crate::encoder::Encoder;
+use crate::rng::Rng;
+use crate::scene_graph::{node_classes, SceneGraph};
+use crate::words::WordVectors;
+use burn::module::Param;
+use burn::prelude::*;
+use burn::tensor::activation::{relu, sigmoid};
+use burn::tensor::TensorData;
+
+/// Width of the class and word embeddings, each (SAVN: 512; the graph layers' input is both).
+pub const NODE_EMBED: usize = 512;
+/// Width of the graph layers (SAVN: 1024).
+pub const GRAPH_WIDTH: usize = 1024;
+/// Width of the branch's output, joined with the 3136-d embedding (SAVN: 512).
+pub const GRAPH_OUT: usize = 512;
+
+#[derive(Module, Debug)]
+pub struct ScenePriorGraph {
+    /// Frozen: the encoder's class head (d_v → classes), whose most confident cell per class,
+    /// through a sigmoid, is the image's class scores (in place of SAVN's ImageNet scores from
+    /// its frozen ResNet's fc). Copied from the run's encoder ([`ScenePriorGraph::inputs_from`]).
+    pub class_head: Dense,
+    /// Frozen: each node's word vector [nodes, d_w] (SAVN's GloVe table of its 83 classes).
+    pub node_words: Param<Tensor<2>>,
+    /// Linear(classes → 512) on the class scores (SAVN's `get_class_embed`).
+    pub class_embed: Dense,
+    /// Linear(d_w → 512) on each node's word vector (SAVN's `get_word_embed`).
+    pub word_embed: Dense,
+    /// Aᵀ of the trainable adjacency, initialised from the committed graph's
+    /// D^{-1/2} A D^{-1/2} (SAVN: `self.A`, a trainable parameter).
+    pub adjacency_t: BiasFree,
+    /// The three bias-free graph layers 1024 → 1024 → 1024 → 1 (SAVN's W0, W1, W2), each
+    /// followed by a ReLU as in SAVN. W2 is drawn from [0, b] instead of SAVN's [−b, b]: its
+    /// input is non-negative (ReLU outputs through a non-negative adjacency) and its nodes'
+    /// inputs are alike, so a single output column whose weights sum negative set every node
+    /// to zero at initialisation, and then no gradient ever reached the branch (it happened to
+    /// the first seed tried).
+    pub w0: BiasFree,
+    pub w1: BiasFree,
+    pub w2: BiasFree,
+    /// Linear(nodes → 512) (SAVN's `final_mapping`).
+    pub final_map: Dense,
+}
+
+impl ScenePriorGraph {
+    /// A fresh branch: SAVN's initialisation for the linear maps, the committed graph for the
+    /// adjacency, and placeholder frozen inputs (random class head, random word vectors) until
+    /// [`ScenePriorGraph::inputs_from`] sets the run's.
+    pub(super) fn new(rng: &mut Rng, feature_dim: usize, word_dim: usize, device: &Device) -> Self {
+        let graph = SceneGraph::committed().unwrap_or_else(|e| panic!("{e}"));
+        let n = graph.nodes.len();
+        let classes = ObjectClass::count();
+        let words: Vec<f32> = (0..n * word_dim).map(|_| rng.range(-1.0, 1.0)).collect();
+        ScenePriorGraph {
+            class_head: Dense::uniform(rng, feature_dim, classes, device),
+            node_words: Param::from_tensor(Tensor::from_data(
+                TensorData::new(words, [n, word_dim]),
+                device,
+            )),
+            class_embed: Dense::uniform(rng, classes, NODE_EMBED, device),
+            word_embed: Dense::uniform(rng, word_dim, NODE_EMBED, device),
+            adjacency_t: BiasFree::from_values(graph.normalised_adjacency(), n, n, device),
+            w0: BiasFree::uniform(rng, 2 * NODE_EMBED, GRAPH_WIDTH, device),
+            w1: BiasFree::uniform(rng, GRAPH_WIDTH, GRAPH_WIDTH, device),
+            w2: BiasFree::uniform_non_negative(rng, GRAPH_WIDTH, 1, device),
+            final_map: Dense::uniform(rng, n, GRAPH_OUT, device),
+        }
+    }
+
+    /// This branch with the run's frozen inputs: `encoder`'s class head (its class outputs,
+    /// without the depth channel) and `words`' vector of each node class.
+    pub fn inputs_from(mut self, encoder: &Encoder, words: &WordVectors) -> Self {
+        let device = self.class_embed.bias.val().device();
+        let classes = ObjectClass::count();
+        let w = encoder
+            .head
+            .weight
+            .val()
+            .into_data()
+            .try_to_vec::<f32>()
+            .expect("f32 head");
+        let [c_out, d_in, _, _] = encoder.head.weight.dims();
+        assert!(c_out > classes, "the head holds the classes and depth");
+        // Conv weight [out, in, 1, 1] → Dense weight [in, out] over the class outputs.
+        let weight: Vec<f32> = (0..d_in)
+            .flat_map(|i| (0..classes).map(move |o| (i, o)))
+            .map(|(i, o)| w[o * d_in + i])
+            .collect();
+        let bias: Vec<f32> = match &encoder.head.bias {
+            Some(b) => {
+                b.val().into_data().try_to_vec::<f32>().expect("f32 bias")[..classes].to_vec()
+            }
+            None => vec![0.0; classes],
+        };
+        let nodes = node_classes();
+        let vectors: Vec<f32> = nodes
+            .iter()
+            .flat_map(|&c| words.vector(c).iter().copied())
+            .collect();
+        // The values replace the placeholders' in place: same ids, same parameter state.
+        let set = |param: Param<Tensor<2>>, values: Vec<f32>, shape: [usize; 2]| {
+            param.map(|t| {
+                assert_eq!(t.dims(), shape, "frozen input of another shape");
+                Tensor::from_data(TensorData::new(values, shape), &device)
+            })
+        };
+        self.class_head.weight = set(self.class_head.weight, weight, [d_in, classes]);
+        self.class_head.bias = self
+            .class_head
+            .bias
+            .map(|_| Tensor::from_data(TensorData::new(bias, [classes]), &device));
+        self.node_words = set(self.node_words, vectors, [nodes.len(), words.dim()]);
+        self
+    }
+
+    /// The ids of the frozen parameters (no gradient ever reaches them).
+    pub fn frozen_ids(&self) -> [burn::module::ParamId; 3] {
+        [
+            self.class_head.weight.id,
+            self.class_head.bias.id,
+            self.node_words.id,
+        ]
+    }
+
+    /// The image's class scores [B, classes] from the cell features [B, 49, d_v]: per class the
+    /// most confident cell's logit through a sigmoid, computed with untracked weights.
+    pub fn class_scores(&self, features: Tensor<3>) -> Tensor<2> {
+        let [b, _, _] = features.dims();
+        let logits = burn::tensor::module::linear(
+            features,
+            self.class_head.weight.val().inner(),
+            Some(self.class_head.bias.val().inner()),
+        );
+        let classes = logits.dims()[2];
+        sigmoid(logits.max_dim(1).reshape([b, classes]))
+    }
+
+    /// The branch's output [B, 512] (SAVN's `gcn_embed`).
+    pub fn embed(&self, features: Tensor<3>, path: &mut LinearPath) -> Tensor<2> {
+        let [b, _, _] = features.dims();
+        let [n, d_w] = self.node_words.dims();
+        let scores = self.class_scores(features);
+        let class = self
+            .class_embed
+            .forward_taped(scores, path)
+            .unsqueeze_dim::<3>(1)
+            .repeat_dim(1, n);
+        let words = self
+            .node_words
+            .val()
+            .inner()
+            .unsqueeze_dim::<3>(0)
+            .expand([b, n, d_w]);
+        let words = self.word_embed.forward_taped(words, path);
+        let x = Tensor::cat(vec![class, words], 2); // [B, nodes, 1024]
+        let x = relu(self.w0.forward_taped(self.propagate(x, path), path));
+        let x = relu(self.w1.forward_taped(self.propagate(x, path), path));
+        let x = relu(self.w2.forward_taped(self.propagate(x, path), path)); // [B, nodes, 1]
+        self.final_map.forward_taped(x.reshape([b, n]), path)
+    }
+
+    /// A·X per batch row for node features X [B, nodes, width]: the rows of Xᵀ through Aᵀ.
+    fn propagate(&self, x: Tensor<3>, path: &mut LinearPath) -> Tensor<3> {
+        self.adjacency_t
+            .forward_taped(x.swap_dims(1, 2), path)
+            .swap_dims(1, 2)
+    }
+}
+
+#[cfg(all(test, not(target_arch = "wasm32")))]
+mod tests {
+    use super::*;
+    use crate::encoder::FEATURE_DIM;
+    use crate::model::{ModelConfig, ModelKind, Policy};
+    use crate::observe::OBS_SIZE;
+
+    /// The branch's frozen inputs are the encoder's: its class scores are the encoder's class
+    /// head on the same frame (the most confident cell per class, through a sigmoid), and its
+    /// node words are the word table's vectors of the node classes.
+    #[test]
+    fn the_frozen_inputs_are_the_encoders_head_and_the_word_table() {
+        let device = Device::flex();
+        let encoder = Encoder::new(&device);
+        let words = WordVectors::builtin();
+        let config = ModelConfig::new(ModelKind::ScenePrior, FEATURE_DIM, words.dim());
+        let policy = Policy::new(config, 2, &device).with_scene_prior_inputs(&encoder, &words);
+        let graph = policy.scene_prior.as_ref().unwrap();
+        let mut rng = Rng::new(5);
+        let n = 3;
+        let frames: Vec<f32> = (0..n * 3 * OBS_SIZE * OBS_SIZE)
+            .map(|_| rng.range(-1.0, 1.0))
+            .collect();
+        let x =
+            Tensor::<4>::from_data(TensorData::new(frames, [n, 3, OBS_SIZE, OBS_SIZE]), &device);
+        let (logits, _) = encoder.predict(x.clone());
+        let classes = ObjectClass::count();
+        let expected = sigmoid(logits.max_dim(1).reshape([n, classes]));
+        let got = graph.class_scores(encoder.features(x));
+        let (a, b) = (
+            expected.into_data().try_to_vec::<f32>().unwrap(),
+            got.into_data().try_to_vec::<f32>().unwrap(),
+        );
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max);
+        assert!(worst < 1e-5, "class scores differ by {worst}");
+        let table = graph
+            .node_words
+            .val()
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        for (k, class) in node_classes().into_iter().enumerate() {
+            let d = words.dim();
+            assert_eq!(&table[k * d..(k + 1) * d], words.vector(class), "{class:?}");
+        }
+        // The adjacency starts as the committed graph's normalised one.
+        let a0 = graph
+            .adjacency_t
+            .weight
+            .val()
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        assert_eq!(a0, SceneGraph::committed().unwrap().normalised_adjacency());
+    }
+}
