@@ -220,11 +220,12 @@ impl InputTape {
             .clone()
     }
 
-    /// `x·W + b` for `x` [B, ..., d_in] through the tape.
+    /// `x·W + b` for `x` [B, ..., d_in] through the tape; `x·W` without a bias (the Scene Prior
+    /// agent's graph layers and adjacency).
     pub fn linear<const D: usize>(
         &mut self,
         weight: &Param<Tensor<2>>,
-        bias: &Param<Tensor<1>>,
+        bias: Option<&Param<Tensor<1>>>,
         x: Tensor<D>,
     ) -> Tensor<D> {
         let dims = x.dims();
@@ -233,40 +234,16 @@ impl InputTape {
         let w = self.untracked(weight);
         let d_out = w.dims()[1];
         let flat: Tensor<2> = x.reshape([n, d_in]);
-        // On the parameter's (autodiff) device: an input may be a constant of the inner one.
-        let probe = Tensor::<2>::zeros([n, d_out], &weight.val().device()).require_grad();
-        let y = flat.clone().matmul(w) + bias.val().inner().unsqueeze_dim(0) + probe.clone();
+        let probe = Tensor::<2>::zeros([n, d_out], &flat.device()).require_grad();
+        let product = flat.clone().matmul(w);
+        let y = match bias {
+            Some(b) => product + b.val().inner().unsqueeze_dim(0),
+            None => product,
+        } + probe.clone();
         self.records.push(Record {
             probe,
             inputs: vec![(weight.id, flat.detach().inner())],
-            bias: Some(bias.id),
-            episodes: self.row_episodes(dims[0], n),
-        });
-        let mut out = dims;
-        out[D - 1] = d_out;
-        y.reshape(out)
-    }
-
-    /// `x·W` for `x` [B, ..., d_in] through the tape: a linear map without a bias (the Scene
-    /// Prior agent's graph layers and adjacency).
-    pub fn linear_without_bias<const D: usize>(
-        &mut self,
-        weight: &Param<Tensor<2>>,
-        x: Tensor<D>,
-    ) -> Tensor<D> {
-        let dims = x.dims();
-        let d_in = dims[D - 1];
-        let n = x.shape().num_elements() / d_in;
-        let w = self.untracked(weight);
-        let d_out = w.dims()[1];
-        let flat: Tensor<2> = x.reshape([n, d_in]);
-        // On the parameter's (autodiff) device: an input may be a constant of the inner one.
-        let probe = Tensor::<2>::zeros([n, d_out], &weight.val().device()).require_grad();
-        let y = flat.clone().matmul(w) + probe.clone();
-        self.records.push(Record {
-            probe,
-            inputs: vec![(weight.id, flat.detach().inner())],
-            bias: None,
+            bias: bias.map(|b| b.id),
             episodes: self.row_episodes(dims[0], n),
         });
         let mut out = dims;

@@ -71,7 +71,7 @@ impl Dense {
     /// parameters when there are any.
     pub fn forward_taped<const D: usize>(&self, x: Tensor<D>, path: &mut LinearPath) -> Tensor<D> {
         let y = match path.tape.as_deref_mut() {
-            Some(t) => t.linear(&self.weight, &self.bias, x.clone()),
+            Some(t) => t.linear(&self.weight, Some(&self.bias), x.clone()),
             None => self.forward(x.clone()),
         };
         path.adapted(y, &self.weight, Some(&self.bias), x)
@@ -122,7 +122,7 @@ impl BiasFree {
     /// one.
     pub fn forward_taped<const D: usize>(&self, x: Tensor<D>, path: &mut LinearPath) -> Tensor<D> {
         let y = match path.tape.as_deref_mut() {
-            Some(t) => t.linear_without_bias(&self.weight, x.clone()),
+            Some(t) => t.linear(&self.weight, None, x.clone()),
             None => burn::tensor::module::linear(x.clone(), self.weight.val(), None),
         };
         path.adapted(y, &self.weight, None, x)
