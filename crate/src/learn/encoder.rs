@@ -147,9 +147,9 @@ pub struct TrainingEncoder {
 impl TrainingEncoder {
     pub fn new(device: &Device) -> TrainingEncoder {
         let convs = Encoder::new(device);
-        let norms = [16, 32, 64, 128, 128]
+        let norms = [&convs.c1, &convs.c2, &convs.c3, &convs.c4, &convs.c5]
             .into_iter()
-            .map(|c| BatchNormConfig::new(c).init(device))
+            .map(|conv| BatchNormConfig::new(conv.weight.dims()[0]).init(device))
             .collect();
         TrainingEncoder { convs, norms }
     }

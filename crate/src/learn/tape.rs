@@ -234,7 +234,13 @@ impl InputTape {
         let w = self.untracked(weight);
         let d_out = w.dims()[1];
         let flat: Tensor<2> = x.reshape([n, d_in]);
-        let probe = Tensor::<2>::zeros([n, d_out], &flat.device()).require_grad();
+        // The probe lives on whichever side is tracked: the input in an adaptive replay (θ_0 on
+        // the inner device), the weight when the input is a constant (Scene Prior's node words).
+        let device = match flat.device() {
+            d if d.is_autodiff() => d,
+            _ => weight.val().device(),
+        };
+        let probe = Tensor::<2>::zeros([n, d_out], &device).require_grad();
         let product = flat.clone().matmul(w);
         let y = match bias {
             Some(b) => product + b.val().inner().unsqueeze_dim(0),

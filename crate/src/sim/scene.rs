@@ -146,6 +146,14 @@ impl Rect {
         Rect::new(self.x0 - m, self.z0 - m, self.x1 + m, self.z1 + m)
     }
 
+    /// Horizontal distance between the nearest points of two rectangles (0 when they overlap or
+    /// touch).
+    pub fn gap_to(&self, o: &Rect) -> f32 {
+        let dx = (self.x0 - o.x1).max(o.x0 - self.x1).max(0.0);
+        let dz = (self.z0 - o.z1).max(o.z0 - self.z1).max(0.0);
+        (dx * dx + dz * dz).sqrt()
+    }
+
     /// Horizontal distance from a point to the nearest point of the rectangle (0 inside).
     pub fn distance_to(&self, x: f32, z: f32) -> f32 {
         let dx = (self.x0 - x).max(0.0).max(x - self.x1);

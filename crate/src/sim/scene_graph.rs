@@ -47,13 +47,6 @@ pub fn node_classes() -> Vec<ObjectClass> {
         .collect()
 }
 
-/// Horizontal gap between two footprints (0 when they overlap or touch).
-fn gap(a: &crate::scene::Rect, b: &crate::scene::Rect) -> f32 {
-    let dx = (a.x0 - b.x1).max(b.x0 - a.x1).max(0.0);
-    let dz = (a.z0 - b.z1).max(b.z0 - a.z1).max(0.0);
-    (dx * dx + dz * dz).sqrt()
-}
-
 impl SceneGraph {
     /// The graph of `scenes` (the training scenes) by the rule of the module doc.
     pub fn from_scenes(scenes: &[&Scene]) -> SceneGraph {
@@ -69,7 +62,7 @@ impl SceneGraph {
                 present[i] = true;
                 for b in &scene.instances {
                     let Some(j) = index(b.class) else { continue };
-                    if i != j && gap(&a.footprint, &b.footprint) <= NEAR_M {
+                    if i != j && a.footprint.gap_to(&b.footprint) <= NEAR_M {
                         close[i * n + j] = true;
                     }
                 }

@@ -19,10 +19,7 @@ pub struct Dense {
 
 impl Dense {
     pub(super) fn uniform(rng: &mut Rng, d_in: usize, d_out: usize, device: &Device) -> Dense {
-        let bound = (6.0 / (d_in + d_out) as f32).sqrt();
-        let w: Vec<f32> = (0..d_in * d_out)
-            .map(|_| rng.range(-bound, bound))
-            .collect();
+        let w = savn_uniform(rng, d_in, d_out);
         Dense::from_parts(w, vec![0.0; d_out], d_in, d_out, device)
     }
 
@@ -88,11 +85,7 @@ pub struct BiasFree {
 impl BiasFree {
     /// SAVN's `weights_init` (uniform ±√(6/(fan_in+fan_out))).
     pub(super) fn uniform(rng: &mut Rng, d_in: usize, d_out: usize, device: &Device) -> BiasFree {
-        let bound = (6.0 / (d_in + d_out) as f32).sqrt();
-        let w: Vec<f32> = (0..d_in * d_out)
-            .map(|_| rng.range(-bound, bound))
-            .collect();
-        BiasFree::from_values(w, d_in, d_out, device)
+        BiasFree::from_values(savn_uniform(rng, d_in, d_out), d_in, d_out, device)
     }
 
     pub(super) fn from_values(w: Vec<f32>, d_in: usize, d_out: usize, device: &Device) -> BiasFree {
@@ -111,9 +104,9 @@ impl BiasFree {
         d_out: usize,
         device: &Device,
     ) -> BiasFree {
-        let bound = (6.0 / (d_in + d_out) as f32).sqrt();
-        let w: Vec<f32> = (0..d_in * d_out)
-            .map(|_| rng.range(-bound, bound).abs())
+        let w = savn_uniform(rng, d_in, d_out)
+            .iter()
+            .map(|w| w.abs())
             .collect();
         BiasFree::from_values(w, d_in, d_out, device)
     }
@@ -127,6 +120,14 @@ impl BiasFree {
         };
         path.adapted(y, &self.weight, None, x)
     }
+}
+
+/// SAVN's `weights_init` values for a [d_in, d_out] weight: uniform ±√(6/(fan_in+fan_out)).
+fn savn_uniform(rng: &mut Rng, d_in: usize, d_out: usize) -> Vec<f32> {
+    let bound = (6.0 / (d_in + d_out) as f32).sqrt();
+    (0..d_in * d_out)
+        .map(|_| rng.range(-bound, bound))
+        .collect()
 }
 
 /// Standard normal by Box–Muller from the portable stream.

@@ -148,14 +148,16 @@ impl ScenePriorGraph {
     pub fn embed(&self, features: Tensor<3>, path: &mut LinearPath) -> Tensor<2> {
         let [b, _, _] = features.dims();
         let [n, d_w] = self.node_words.dims();
-        let scores = self.class_scores(features.clone());
+        let scores = self.class_scores(features);
         let class = self
             .class_embed
             .forward_taped(scores, path)
             .unsqueeze_dim::<3>(1)
             .repeat_dim(1, n);
-        // A constant on the step's device (the tape's rows live there).
-        let words = Tensor::<2>::from_data(self.node_words.val().into_data(), &features.device())
+        let words = self
+            .node_words
+            .val()
+            .inner()
             .unsqueeze_dim::<3>(0)
             .expand([b, n, d_w]);
         let words = self.word_embed.forward_taped(words, path);
