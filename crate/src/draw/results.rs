@@ -3,7 +3,7 @@
 //! Plain data in, Markdown out; `eval --tables` feeds it the reports `scripts/reproduce.sh`
 //! writes.
 
-use crate::metrics::{Report, Summary};
+use crate::metrics::{bootstrap_intervals_95, seed_interval_95, Interval, Report, Summary};
 use std::collections::BTreeMap;
 
 /// One system's row of the paper: SPL, Success, SPL L≥5, Success L≥5 (AI2-THOR, SPEC §3).
@@ -30,10 +30,10 @@ pub const PAPER_ROWS: &[PaperRow] = &[
         numbers: Some([15.47, 35.13, 11.37, 22.25]),
     },
     PaperRow {
-        system: "baseline",
-        label: "Non-adaptive A3C (SAVN's baseline)",
+        system: "savn",
+        label: "SAVN",
         table: 1,
-        numbers: Some([14.68, 33.04, 11.69, 21.44]),
+        numbers: Some(SAVN),
     },
     PaperRow {
         system: "ours-a3c",
@@ -42,10 +42,24 @@ pub const PAPER_ROWS: &[PaperRow] = &[
         numbers: Some([16.99, 43.20, 15.51, 31.71]),
     },
     PaperRow {
-        system: "ours",
+        system: "ours-adaptive",
         label: "Ours (A2C)",
         table: 1,
-        numbers: Some([17.88, 46.20, 15.94, 32.63]),
+        numbers: Some(OURS_A2C),
+    },
+    // Extra rows, not in the paper's Table 1: the non-adaptive agents the adaptive ones start
+    // from. The baseline's numbers are SAVN's paper's non-adaptive A3C.
+    PaperRow {
+        system: "baseline",
+        label: "Baseline, non-adaptive (extra)",
+        table: 1,
+        numbers: Some([14.68, 33.04, 11.69, 21.44]),
+    },
+    PaperRow {
+        system: "ours",
+        label: "Ours, non-adaptive (extra)",
+        table: 1,
+        numbers: None,
     },
     PaperRow {
         system: "oracle",
@@ -54,10 +68,10 @@ pub const PAPER_ROWS: &[PaperRow] = &[
         numbers: None,
     },
     PaperRow {
-        system: "ours",
-        label: "Ours (A2C)",
+        system: "savn",
+        label: "SAVN",
         table: 2,
-        numbers: Some([17.88, 46.20, 15.94, 32.63]),
+        numbers: Some(SAVN),
     },
     PaperRow {
         system: "mha",
@@ -90,12 +104,28 @@ pub const PAPER_ROWS: &[PaperRow] = &[
         numbers: Some([13.88, 38.80, 11.30, 26.35]),
     },
     PaperRow {
+        system: "ours-adaptive",
+        label: "Ours (A2C)",
+        table: 2,
+        numbers: Some(OURS_A2C),
+    },
+    PaperRow {
+        system: "ours",
+        label: "Ours, non-adaptive (extra)",
+        table: 2,
+        numbers: None,
+    },
+    PaperRow {
         system: "concat",
         label: "Concat (3×3136 into the LSTM)",
         table: 2,
         numbers: None,
     },
 ];
+
+/// The paper's SAVN and Ours (A2C) rows, in both of its tables.
+const SAVN: [f64; 4] = [16.15, 40.86, 13.91, 28.70];
+const OURS_A2C: [f64; 4] = [17.88, 46.20, 15.94, 32.63];
 
 /// One trained (or scripted) run: its test report and what it cost.
 #[derive(Clone, Debug)]
@@ -127,6 +157,44 @@ pub fn mean_and_spread(values: &[f64]) -> String {
             let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             format!("{mean:.2} ({lo:.2}–{hi:.2})")
         }
+    }
+}
+
+/// One system's four measured columns: the mean over its runs, their spread, and a 95% interval
+/// (Student's t over seeds for several runs, a bootstrap over the test episodes for one).
+pub struct Measured {
+    pub mean: [f64; 4],
+    pub interval: [Option<Interval>; 4],
+    cells: [String; 4],
+}
+
+impl Measured {
+    pub fn of(runs: &[&RunResult]) -> Measured {
+        let values: Vec<[f64; 4]> = runs.iter().map(|r| columns(&r.report.overall)).collect();
+        let bootstrap = match runs {
+            [one] => one
+                .report
+                .episode_scores()
+                .ok()
+                .filter(|e| !e.is_empty())
+                .map(|e| bootstrap_intervals_95(&e)),
+            _ => None,
+        };
+        let mut m = Measured {
+            mean: [0.0; 4],
+            interval: [None; 4],
+            cells: Default::default(),
+        };
+        for k in 0..4 {
+            let v: Vec<f64> = values.iter().map(|c| c[k]).collect();
+            m.mean[k] = v.iter().sum::<f64>() / v.len().max(1) as f64;
+            m.interval[k] = seed_interval_95(&v).or(bootstrap.map(|b| b[k]));
+            m.cells[k] = match m.interval[k] {
+                Some([lo, hi]) => format!("{} [{lo:.2}–{hi:.2}]", mean_and_spread(&v)),
+                None => mean_and_spread(&v),
+            };
+        }
+        m
     }
 }
 
@@ -171,12 +239,7 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
                     .collect::<Vec<_>>()
                     .join(", ")
             };
-            let ours: Vec<String> = (0..4)
-                .map(|k| {
-                    let v: Vec<f64> = got.iter().map(|r| columns(&r.report.overall)[k]).collect();
-                    mean_and_spread(&v)
-                })
-                .collect();
+            let ours = Measured::of(&got).cells;
             let first = got.first();
             let paper: Vec<String> = match row.numbers {
                 Some(n) => n.iter().map(|v| format!("{v:.2}")).collect(),
@@ -206,6 +269,7 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
         }
         out += "\n";
     }
+    out += &orderings_markdown(&by_system);
     out += "### Success by room type (mean over seeds)\n\n";
     let rooms: Vec<String> = runs
         .first()
@@ -240,6 +304,89 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
     out
 }
 
+/// Whether our measurements put two systems in the paper's order, and whether that is more
+/// than noise (their 95% intervals apart).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ordering {
+    /// The paper's order, with the intervals apart.
+    Holds,
+    /// The paper's order, inside the noise (the intervals overlap, or one is unknown).
+    HoldsInsideTheNoise,
+    /// The other order, inside the noise.
+    ReversedInsideTheNoise,
+    /// The other order, with the intervals apart.
+    Reversed,
+}
+
+impl Ordering {
+    /// `better` is ahead of `worse` in the paper; these are our means and intervals.
+    pub fn of(better: (f64, Option<Interval>), worse: (f64, Option<Interval>)) -> Ordering {
+        let apart = match (better.1, worse.1) {
+            (Some([blo, bhi]), Some([wlo, whi])) => blo > whi || wlo > bhi,
+            _ => false,
+        };
+        match (better.0 > worse.0, apart) {
+            (true, true) => Ordering::Holds,
+            (true, false) => Ordering::HoldsInsideTheNoise,
+            (false, false) => Ordering::ReversedInsideTheNoise,
+            (false, true) => Ordering::Reversed,
+        }
+    }
+
+    fn words(self) -> &'static str {
+        match self {
+            Ordering::Holds => "holds, intervals apart",
+            Ordering::HoldsInsideTheNoise => "holds, inside the noise",
+            Ordering::ReversedInsideTheNoise => "reversed, inside the noise",
+            Ordering::Reversed => "reversed, intervals apart",
+        }
+    }
+}
+
+/// Every pair of measured systems that the paper ranks (both with its numbers), on Success and
+/// SPL: the paper's order and whether ours agrees.
+fn orderings_markdown(by_system: &BTreeMap<&str, Vec<&RunResult>>) -> String {
+    let mut ranked: Vec<&PaperRow> = Vec::new();
+    for row in PAPER_ROWS {
+        if row.numbers.is_some()
+            && by_system.contains_key(row.system)
+            && !ranked.iter().any(|r| r.system == row.system)
+        {
+            ranked.push(row);
+        }
+    }
+    let mut out = "### The paper's orderings at this budget\n\n".to_string();
+    if ranked.len() < 2 {
+        return out + "Fewer than two measured systems have the paper's numbers.\n\n";
+    }
+    out += "| metric | paper's order | paper | ours | our order |\n|---|---|---|---|---|\n";
+    for (k, metric) in [(1usize, "Success"), (0, "SPL")] {
+        for (i, a) in ranked.iter().enumerate() {
+            for b in &ranked[i + 1..] {
+                let (pa, pb) = (a.numbers.unwrap()[k], b.numbers.unwrap()[k]);
+                let (better, worse, pbetter, pworse) = if pa >= pb {
+                    (a, b, pa, pb)
+                } else {
+                    (b, a, pb, pa)
+                };
+                let mb = Measured::of(&by_system[better.system]);
+                let mw = Measured::of(&by_system[worse.system]);
+                let order =
+                    Ordering::of((mb.mean[k], mb.interval[k]), (mw.mean[k], mw.interval[k]));
+                out += &format!(
+                    "| {metric} | {} > {} | {pbetter:.2} > {pworse:.2} | {} against {} | {} |\n",
+                    better.label,
+                    worse.label,
+                    mb.cells[k],
+                    mw.cells[k],
+                    order.words()
+                );
+            }
+        }
+    }
+    out + "\n"
+}
+
 #[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
@@ -259,6 +406,7 @@ mod tests {
             episodes: 1000,
             overall: s.clone(),
             by_room: [("kitchen".to_string(), s)].into_iter().collect(),
+            episode_outcomes: String::new(),
         }
     }
 
@@ -292,11 +440,60 @@ mod tests {
         for row in PAPER_ROWS {
             assert!(md.contains(row.label), "{} missing", row.label);
         }
-        // Ours: Success mean 15 over seeds 1 and 2, SPL 7.5; the paper's 46.20 beside it.
-        assert!(md.contains("| Ours (A2C) | 1, 2 | 7 | 120 | 100, 100 | 1.50 (1.50–1.50) | 16.00 (11.00–21.00) | 7.50 (5.00–10.00) | 15.00 (10.00–20.00) |"));
+        // Ours: Success mean 15 over seeds 1 and 2 (t interval 15 ± 12.706·7.071/√2, clipped),
+        // SPL 7.5 ± 31.77.
+        assert!(md.contains("| Ours, non-adaptive (extra) | 1, 2 | 7 | 120 | 100, 100 | 1.50 (1.50–1.50) | 16.00 (11.00–21.00) | 7.50 (5.00–10.00) [0.00–39.27] | 15.00 (10.00–20.00) [0.00–78.53] |"), "{md}");
         assert!(md.contains("46.20"));
         assert!(md.contains("| Ours (MHA) | not run |"));
-        assert!(md
-            .contains("| Non-adaptive A3C (SAVN's baseline) | 1 | 7 | 120 | 100 | 1.50 | 9.00 | 4.00 | 8.00 |"));
+        // One run without its episodes has no interval.
+        assert!(md.contains(
+            "| Baseline, non-adaptive (extra) | 1 | 7 | 120 | 100 | 1.50 | 9.00 | 4.00 | 8.00 |"
+        ), "{md}");
+    }
+
+    #[test]
+    fn orderings_say_whether_they_hold_and_whether_it_is_noise() {
+        let cases = [
+            (
+                (40.0, Some([37.0, 43.0])),
+                (30.0, Some([27.0, 33.0])),
+                Ordering::Holds,
+            ),
+            (
+                (40.0, Some([37.0, 43.0])),
+                (38.0, Some([35.0, 41.0])),
+                Ordering::HoldsInsideTheNoise,
+            ),
+            (
+                (40.0, None),
+                (30.0, Some([27.0, 33.0])),
+                Ordering::HoldsInsideTheNoise,
+            ),
+            (
+                (38.0, Some([35.0, 41.0])),
+                (40.0, Some([37.0, 43.0])),
+                Ordering::ReversedInsideTheNoise,
+            ),
+            (
+                (30.0, Some([27.0, 33.0])),
+                (40.0, Some([37.0, 43.0])),
+                Ordering::Reversed,
+            ),
+        ];
+        for (better, worse, want) in cases {
+            assert_eq!(Ordering::of(better, worse), want, "{better:?} {worse:?}");
+        }
+        // In the tables: the paper ranks Ours (A2C) 46.20 above SAVN 40.86; ours measured
+        // below it with two seeds each, far inside the t intervals.
+        let md = tables_markdown(&[
+            run("ours-adaptive", 1, 30.0),
+            run("ours-adaptive", 2, 32.0),
+            run("savn", 1, 33.0),
+            run("savn", 2, 35.0),
+        ]);
+        assert!(
+            md.contains("| Success | Ours (A2C) > SAVN | 46.20 > 40.86 | 31.00 (30.00–32.00) [18.29–43.71] against 34.00 (33.00–35.00) [21.29–46.71] | reversed, inside the noise |"),
+            "{md}"
+        );
     }
 }

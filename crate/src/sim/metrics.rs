@@ -2,6 +2,7 @@
 //! per room type, in percent with episode counts; Markdown and JSON output.
 
 use crate::catalog::RoomType;
+use crate::rng::Rng;
 use crate::rules::{spl, Action};
 use crate::scene::SceneId;
 use serde::{Deserialize, Serialize};
@@ -68,6 +69,51 @@ pub struct Report {
     pub episodes: usize,
     pub overall: Summary,
     pub by_room: BTreeMap<String, Summary>,
+    /// Every episode in order, as `L:taken:success` (success 1 or 0) joined by spaces: what a
+    /// bootstrap over the episodes resamples. Reports written before it existed have none.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub episode_outcomes: String,
+}
+
+/// One episode as a report keeps it: enough for Success, SPL and the L ≥ 5 columns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EpisodeScore {
+    pub optimal: u32,
+    pub taken: u32,
+    pub success: bool,
+}
+
+impl EpisodeScore {
+    /// The paper's four columns (SPL, Success, SPL L≥5, Success L≥5) over these episodes.
+    pub fn columns(episodes: &[EpisodeScore]) -> [f64; 4] {
+        let (mut n, mut nl) = (0.0, 0.0);
+        let mut sums = [0.0; 4];
+        for e in episodes {
+            let p = spl(e.success, e.optimal, e.taken);
+            let s = e.success as u8 as f64;
+            n += 1.0;
+            sums[0] += p;
+            sums[1] += s;
+            if e.optimal >= LONG_EPISODE_L {
+                nl += 1.0;
+                sums[2] += p;
+                sums[3] += s;
+            }
+        }
+        let pct = |sum: f64, count: f64| {
+            if count > 0.0 {
+                100.0 * sum / count
+            } else {
+                0.0
+            }
+        };
+        [
+            pct(sums[0], n),
+            pct(sums[1], n),
+            pct(sums[2], nl),
+            pct(sums[3], nl),
+        ]
+    }
 }
 
 impl Report {
@@ -84,7 +130,45 @@ impl Report {
             episodes: outcomes.len(),
             overall: Summary::of(&all),
             by_room,
+            episode_outcomes: outcomes
+                .iter()
+                .map(|o| format!("{}:{}:{}", o.optimal, o.taken, o.success as u8))
+                .collect::<Vec<_>>()
+                .join(" "),
         }
+    }
+
+    /// The episodes of `episode_outcomes`; empty for a report written before it existed, an
+    /// error naming the entry for a malformed one.
+    pub fn episode_scores(&self) -> Result<Vec<EpisodeScore>, String> {
+        self.episode_outcomes
+            .split_whitespace()
+            .enumerate()
+            .map(|(i, entry)| {
+                let bad = || {
+                    format!(
+                        "report '{}': episode {i} is '{entry}', not L:taken:success",
+                        self.agent
+                    )
+                };
+                let mut parts = entry.split(':');
+                let mut number = || {
+                    parts
+                        .next()
+                        .and_then(|v| v.parse::<u32>().ok())
+                        .ok_or_else(bad)
+                };
+                let (optimal, taken, success) = (number()?, number()?, number()?);
+                if parts.next().is_some() || success > 1 {
+                    return Err(bad());
+                }
+                Ok(EpisodeScore {
+                    optimal,
+                    taken,
+                    success: success == 1,
+                })
+            })
+            .collect()
     }
 
     /// The paper's columns, overall first then per room type.
@@ -148,6 +232,56 @@ impl FailureModes {
             share(self.capped)
         )
     }
+}
+
+/// A 95% interval `[lo, hi]` in percent.
+pub type Interval = [f64; 2];
+
+/// How many resamples a bootstrap interval draws, and the fixed stream it draws them from (so a
+/// table is the same at every run).
+pub const BOOTSTRAP_RESAMPLES: usize = 2000;
+const BOOTSTRAP_SEED: u64 = 0x5eed_b007;
+
+/// The 95% percentile-bootstrap intervals of the paper's four columns (SPL, Success, SPL L≥5,
+/// Success L≥5) of one run: its episodes resampled with replacement `BOOTSTRAP_RESAMPLES` times.
+pub fn bootstrap_intervals_95(episodes: &[EpisodeScore]) -> [Interval; 4] {
+    let mut rng = Rng::new(BOOTSTRAP_SEED);
+    let mut draws: [Vec<f64>; 4] = Default::default();
+    let mut sample = vec![episodes[0]; episodes.len()];
+    for _ in 0..BOOTSTRAP_RESAMPLES {
+        for slot in sample.iter_mut() {
+            *slot = episodes[rng.below(episodes.len())];
+        }
+        for (k, v) in EpisodeScore::columns(&sample).into_iter().enumerate() {
+            draws[k].push(v);
+        }
+    }
+    draws.map(|mut v| {
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((q * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+        [at(0.025), at(0.975)]
+    })
+}
+
+/// Student's t at 97.5% for 1–30 degrees of freedom (beyond, the normal's 1.96 is within 2%).
+const T_975: [f64; 30] = [
+    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+    2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+    2.052, 2.048, 2.045, 2.042,
+];
+
+/// The 95% Student-t interval of the mean of several seeds' values (percent), clipped to
+/// [0, 100]; `None` for fewer than two.
+pub fn seed_interval_95(values: &[f64]) -> Option<Interval> {
+    let n = values.len();
+    if n < 2 {
+        return None;
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    let t = T_975.get(n - 2).copied().unwrap_or(1.96);
+    let half = t * (var / n as f64).sqrt();
+    Some([(mean - half).max(0.0), (mean + half).min(100.0)])
 }
 
 /// Area under the ROC curve of scored examples `(score, is_positive)`: the chance that a random
@@ -226,6 +360,70 @@ mod tests {
         assert!(
             md.contains("| **overall** | 4 | 37.50 | 50.00 | 50.00 | 50.00 | 2 |"),
             "{md}"
+        );
+    }
+
+    #[test]
+    fn reports_keep_every_episode_and_read_them_back() {
+        let v = [
+            o(RoomType::Kitchen, 4, 8, true),
+            o(RoomType::Bedroom, 10, 3, false),
+        ];
+        let r = Report::new("x", "test", &v);
+        assert_eq!(r.episode_outcomes, "4:8:1 10:3:0");
+        let scores = r.episode_scores().unwrap();
+        assert_eq!(scores.len(), 2);
+        let c = EpisodeScore::columns(&scores);
+        assert_eq!([c[0], c[1]], [r.overall.spl, r.overall.success]);
+        assert_eq!([c[2], c[3]], [r.overall.spl_l5, r.overall.success_l5]);
+        // Through JSON and back, and a report from before the field loads with no episodes.
+        let back: Report = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
+        assert_eq!(back, r);
+        let mut old = serde_json::to_value(&r).unwrap();
+        old.as_object_mut().unwrap().remove("episode_outcomes");
+        let old: Report = serde_json::from_value(old).unwrap();
+        assert_eq!(old.episode_scores().unwrap(), vec![]);
+        for bad in ["4:8", "4:8:2", "4:x:1", "4:8:1:0"] {
+            let r = Report {
+                episode_outcomes: format!("3:3:1 {bad}"),
+                ..r.clone()
+            };
+            let err = r.episode_scores().unwrap_err();
+            assert!(err.contains(&format!("episode 1 is '{bad}'")), "{err}");
+        }
+    }
+
+    #[test]
+    fn bootstrap_interval_of_a_binomial_has_its_textbook_width() {
+        // 1000 episodes, 400 successes: the normal approximation's half-width is
+        // 1.96·sqrt(0.4·0.6/1000) = 3.04 points; the bootstrap's must be close to it.
+        let episodes: Vec<EpisodeScore> = (0..1000)
+            .map(|i| EpisodeScore {
+                optimal: 2 + (i % 8),
+                taken: 10,
+                success: i % 5 < 2,
+            })
+            .collect();
+        let [_, success, _, _] = bootstrap_intervals_95(&episodes);
+        let half = (success[1] - success[0]) / 2.0;
+        assert!((half - 3.04).abs() < 0.3, "half-width {half}");
+        assert!(success[0] < 40.0 && 40.0 < success[1], "{success:?}");
+        // The same episodes give the same interval: the stream is fixed.
+        assert_eq!(bootstrap_intervals_95(&episodes)[1], success);
+    }
+
+    #[test]
+    fn seed_intervals_by_hand() {
+        assert_eq!(seed_interval_95(&[40.0]), None);
+        // Two seeds 30 and 40: mean 35, s = 7.071, t(1) = 12.706, half 12.706·7.071/√2 = 63.53.
+        let [lo, hi] = seed_interval_95(&[30.0, 40.0]).unwrap();
+        assert_eq!(lo, 0.0);
+        assert!((hi - 98.53).abs() < 0.01, "{hi}");
+        // Three seeds 30, 32, 34: mean 32, s = 2, t(2) = 4.303, half 4.303·2/√3 = 4.969.
+        let [lo, hi] = seed_interval_95(&[30.0, 32.0, 34.0]).unwrap();
+        assert!(
+            (lo - 27.031).abs() < 0.01 && (hi - 36.969).abs() < 0.01,
+            "{lo} {hi}"
         );
     }
 
