@@ -128,6 +128,8 @@ try {
   check(/SPL/.test(resultText), `the result panel shows the outcome ("${resultText.trim()}")`);
   const wantL = await page.evaluate((i) => window.spatialNav.episodes.test[i].L, Number(process.env.EPISODE || '76'));
   check(a.at(-1).L === wantL && resultText.includes(`L = ${wantL}`), `the step JSON and the result panel spell L = ${wantL} as the episode list does`);
+  check(a[0].remaining === wantL && a.slice(1, -1).every((v) => Number.isInteger(v.remaining) && v.remaining >= 1) && a.at(-1).remaining == null,
+    `every step reports the optimal actions left (L = ${wantL} at the start, none once the episode has ended)`);
   await page.screenshot({ path: join(shots, 'episode.png'), fullPage: true });
 
   // Side by side: ours and the baseline on the same episode, both paths on one map.

@@ -456,7 +456,8 @@ function drawPanel(p) {
   }
   drawProbs(p, v);
   drawBeta(p);
-  const steps = `step ${v.step} / ${v.cap} · L = ${v.L}`;
+  const left = v.remaining == null ? '' : ` · ${v.remaining} optimal action${v.remaining === 1 ? '' : 's'} left`;
+  const steps = `step ${v.step} / ${v.cap} · L = ${v.L}${left}`;
   const seen = v.target_visible ? ' · target visible' : '';
   let out = `${steps}${seen}`;
   if (v.action) out += ` · last action ${v.action}${v.action_ok ? '' : ' (blocked)'}`;

@@ -81,6 +81,10 @@ pub struct StepView {
     pub optimal: u32,
     pub spl: f64,
     pub cap: u32,
+    /// The optimal actions left from this pose, Done included (`rules::optimal_length` of the
+    /// BFS distance): L before the first step, 1 where Done would succeed; absent once the run
+    /// has ended or where no view of the target is reachable.
+    pub remaining: Option<u32>,
     /// An adaptive policy's test-time adaptation after this step (absent otherwise).
     pub adaptation: Option<AdaptView>,
     /// A policy met this view for the first time: the step rendered and encoded it (a view
@@ -114,6 +118,8 @@ pub struct LiveRun {
     /// ‖θ_k − θ_0‖, computed when an inner step changes θ_k: through the low-rank parts' Gram
     /// matrices it costs more than the policy's step, so not on every step.
     adapted_norm: f32,
+    /// Every state's BFS distance to a view of the target, for `StepView::remaining`.
+    distances: Vec<u32>,
 }
 
 impl LiveRun {
@@ -138,7 +144,9 @@ impl LiveRun {
             Driver::Oracle(a) => a.begin(&world, &episode, seed),
             _ => {}
         }
+        let distances = world.distances_to(episode.target);
         Ok(LiveRun {
+            distances,
             world,
             episode,
             env,
@@ -203,6 +211,12 @@ impl LiveRun {
                 0.0
             },
             cap: self.env.cap(),
+            remaining: self
+                .world
+                .state(self.env.pose())
+                .map(|s| self.distances[s as usize])
+                .filter(|&d| !self.done && d != u32::MAX)
+                .map(crate::rules::optimal_length),
             adaptation,
             encoded: false,
         }
@@ -589,13 +603,18 @@ mod tests {
             .step(None, &words, Some(Action::Done))
             .unwrap_err()
             .contains("ended"));
-        // The Oracle's live run is optimal.
+        // The Oracle's live run is optimal, and each of its actions takes one off the optimal
+        // actions left: L before the first, 1 before its Done, none once it has ended.
         let mut oracle =
             LiveRun::new(world, ep.clone(), Driver::Oracle(OracleAgent::default()), 0).unwrap();
         let mut last = oracle.view();
+        let mut left = vec![last.remaining];
         while !oracle.done() {
             last = oracle.step(None, &words, None).unwrap();
+            left.push(last.remaining);
         }
         assert!(last.success && last.step == ep.optimal && (last.spl - 1.0).abs() < 1e-12);
+        let want: Vec<Option<u32>> = (1..=ep.optimal).rev().map(Some).chain([None]).collect();
+        assert_eq!(left, want);
     }
 }
