@@ -9,6 +9,7 @@
 #   EPISODES=24000 CURRICULUM=0.83 scripts/reproduce.sh   # another budget
 #   ENCODER=DIR ROOT=runs/other scripts/reproduce.sh   # policies on another frozen encoder
 #   TABLES_ONLY=1 scripts/reproduce.sh   # tables, curves and published files of the finished runs
+#   SYSTEMS="savn ours-adaptive" SEEDS=1 scripts/reproduce.sh   # the adaptive rows of seed 1
 #
 # The budget: 48,000 episodes per run, the curriculum on L over the first 40,000, validation
 # every 6,000 (8 checks), a cap of 90 minutes per call (concat, 2.4x slower than ours with 3x
@@ -20,7 +21,14 @@
 #
 # Every run lives in runs/reproduce/<system>-s<seed>/ (checkpoints, log, curve, weights,
 # test.json). A finished run (test.json present) is skipped; a run cut off, or stopped by the
-# cap before its budget, resumes from its last checkpoint. The encoder is $ENCODER/encoder.*
+# cap before its budget, resumes from its last checkpoint.
+#
+# The adaptive rows, SAVN (`savn`: the baseline with SAVN's inner steps and learned loss) and
+# Ours (A2C) (`ours-adaptive`), are the paper's systems. Each starts from the same seed's finished
+# non-adaptive run (baseline-s<seed>, ours-s<seed>; trained first when missing) and trains on with
+# `--adapt --update rounds` for ADAPT_MINUTES (30) of wall time, no curriculum, validating every
+# 900 episodes; its best validation is tested. A cut run resumes with the minutes its checkpoint
+# has left. The encoder is $ENCODER/encoder.*
 # (default web/weights), shared by all systems (frozen, as the paper's ResNet18). Random and Oracle need no training.
 # JOBS=2 runs two trainings at once, one core each (RAYON_NUM_THREADS=1; A3C's two workers get
 # two); JOBS=1 runs one at a time on both cores.
@@ -31,13 +39,15 @@ EPISODES=${EPISODES:-48000}
 CURRICULUM=${CURRICULUM:-0.8333333333333334}   # x 48,000 = the first 40,000 episodes
 VAL_EVERY=${VAL_EVERY:-500}                    # updates of 12 episodes: every 6,000
 MINUTES=${MINUTES:-90}
+ADAPT_MINUTES=${ADAPT_MINUTES:-30}
 JOBS=${JOBS:-2}
 ROOT=${ROOT:-runs/reproduce}
 ENCODER=${ENCODER:-web/weights}                # folder holding the frozen encoder.json + .bpk
-# The paper's rows: seeds 1 and 2 for ours and the baseline, seed 1 for the ablations and for
+# The paper's rows: seeds 1 and 2 for ours, the baseline and their adaptive rows (savn,
+# ours-adaptive), seed 1 for the ablations and for
 # ours-a3c (ours trained by 2 asynchronous workers of 6 episodes each; it uses both cores, so it
 # runs alone, after the others).
-SYSTEMS=${SYSTEMS:-"ours baseline scene-prior no-target no-action no-memory beta1 mha concat ours-a3c"}
+SYSTEMS=${SYSTEMS:-"ours baseline savn ours-adaptive scene-prior no-target no-action no-memory beta1 mha concat ours-a3c"}
 SEEDS=${SEEDS:-"1 2"}
 ABLATION_SEEDS=${ABLATION_SEEDS:-"1"}
 
@@ -79,15 +89,51 @@ one_run() {  # system seed
     echo "$system seed $seed: stopped by the $MINUTES-minute cap at $trained of $EPISODES episodes; run scripts/reproduce.sh again to resume it"
     return 0
   fi
-  "$eval_bin" --agent model --model "$model" --weights "$dir/weights/$model.json" \
-    --split test --json "$dir/test.json.tmp" >"$dir/test.md"
-  mv "$dir/test.json.tmp" "$dir/test.json"
-  echo "$system seed $seed: $(grep -m1 -i 'overall' "$dir/test.md" || true)"
+  test_run "$dir" "$model"
+}
+
+test_run() {  # dir model-name: the run's exported weights on the 1000 test episodes
+  local dir=$1 name=$2
+  "$eval_bin" --agent model --weights "$dir/weights/$name.json" \
+    --split test --json "$dir/test.json.tmp" >"$dir/test.md" || return 1
+  mv "$dir/test.json.tmp" "$dir/test.json" || return 1
+  echo "$(basename "$dir"): $(grep -m1 -i 'overall' "$dir/test.md" || true)"
+}
+
+elapsed_minutes() {  # run-dir: the wall minutes its last checkpoint has trained (0 if none)
+  local s
+  s=$(grep -o '"elapsed_s": *[0-9.]*' "$1/checkpoint/progress.json" 2>/dev/null | grep -o '[0-9.]*$') || s=0
+  awk -v s="$s" 'BEGIN { printf "%.3f", s / 60 }'
+}
+
+one_adaptive_run() {  # system (savn | ours-adaptive) seed
+  local system=$1 seed=$2 dir="$ROOT/$1-s$2" model base threads=2  # one at a time
+  case $system in savn) model=baseline ;; ours-adaptive) model=ours ;; esac
+  base="$ROOT/$model-s$seed"
+  if [ -s "$dir/test.json" ]; then echo "$system seed $seed: done ($dir/test.json)"; return 0; fi
+  if [ ! -s "$base/test.json" ]; then
+    one_run "$model" "$seed" || return 1
+    [ -s "$base/test.json" ] || { echo "$system seed $seed: waits for $base to finish"; return 0; }
+  fi
+  mkdir -p "$dir/weights"
+  cp "$ENCODER/encoder.json" "$ENCODER/encoder.bpk" "$dir/weights/"
+  local start=(--init "$base/weights/$model.bpk") left
+  if [ -e "$dir/run/checkpoint" ] || [ -e "$dir/run/checkpoint.old" ]; then start=(--resume); fi
+  left=$(awk -v m="$ADAPT_MINUTES" -v e="$(elapsed_minutes "$dir/run")" 'BEGIN { printf "%.3f", m - e }')
+  if awk -v l="$left" 'BEGIN { exit !(l > 0.05) }'; then
+    echo "$system seed $seed: training $left minutes from ${start[*]} (log $dir/train.log)"
+    RAYON_NUM_THREADS=$threads "$train_bin" --stage policy --model "$model" --seed "$seed" \
+      --adapt --update rounds --curriculum 0 --val-every 75 --episodes 1000000 \
+      --max-minutes "$left" --out "$dir/weights" --run-dir "$dir/run" "${start[@]}" \
+      >>"$dir/train.log" 2>&1 || return 1
+  fi
+  test_run "$dir" "$system"
 }
 
 # A run tested before its budget was reached (an older script tested what the cap had stopped)
 # is not a row: it resumes.
 for dir in "$ROOT"/*/; do
+  case $(basename "$dir") in savn-s*|ours-adaptive-s*) continue ;; esac  # trained by minutes
   if [ -s "$dir/test.json" ] && [ "$(trained_episodes "$dir/run")" -lt "$EPISODES" ]; then
     echo "$(basename "$dir"): tested at $(trained_episodes "$dir/run") of $EPISODES episodes; dropped, to resume"
     rm -f "$dir/test.json" "$dir/test.md"
@@ -97,7 +143,7 @@ done
 runs=()
 [ "${TABLES_ONLY:-0}" = 1 ] && SYSTEMS=""
 for system in $SYSTEMS; do
-  [ "$system" = ours-a3c ] && continue
+  case $system in ours-a3c|savn|ours-adaptive) continue ;; esac
   case $system in ours|baseline) seeds=$SEEDS ;; *) seeds=$ABLATION_SEEDS ;; esac
   for seed in $seeds; do runs+=("$system $seed"); done
 done
@@ -118,6 +164,12 @@ done
 for pid in "${!run_of[@]}"; do
   [ -n "${reaped[$pid]:-}" ] && continue
   wait "$pid" || failed+=("${run_of[$pid]}")
+done
+# The adaptive rows after the runs they start from, one at a time on both cores.
+for system in savn ours-adaptive; do
+  case " $SYSTEMS " in
+    *" $system "*) for seed in $SEEDS; do one_adaptive_run "$system" "$seed" || failed+=("$system $seed"); done ;;
+  esac
 done
 case " $SYSTEMS " in
   *" ours-a3c "*) for seed in $ABLATION_SEEDS; do one_run ours-a3c "$seed" || failed+=("ours-a3c $seed"); done ;;
