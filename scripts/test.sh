@@ -175,7 +175,7 @@ cp "$smoke/run/checkpoint/progress.json" "$smoke/run/log.jsonl" "$tables/ours-s1
 cargo run --release --quiet --bin eval -- --tables "$tables" --curves "$tables/curves.svg" > "$tables/tables.md"
 grep -q "<polyline" "$tables/curves.svg" || fail "the validation curves have no line"
 grep -q "ours s1" "$tables/curves.svg" || fail "the validation curves do not name the smoke run"
-grep -q "| Ours (A2C) | 1 | 7540362 | " "$tables/tables.md" || { echo "tables lack the smoke run:"; cat "$tables/tables.md"; exit 1; } >&2
+grep -q "| Ours, non-adaptive (extra) | 1 | 7540362 | " "$tables/tables.md" || { echo "tables lack the smoke run:"; cat "$tables/tables.md"; exit 1; } >&2
 grep -q "| Ours (MHA) | not run |" "$tables/tables.md" || fail "the tables do not mark MHA as not run"
 # eval's subcommand spells the same call as the older flag.
 cargo run --release --quiet --bin eval -- tables "$tables" > "$tables/tables-subcommand.md"
@@ -256,7 +256,7 @@ for agent in ours ours-adaptive-int8; do
   fixture_runs+=($!)
 done
 for run in "${fixture_runs[@]}"; do wait "$run" || fail "a native fixture run failed"; done
-for pair in "ours:docs/results/reproduce-v3/ours-s1/test.json" "ours-adaptive-int8:docs/results/int8/ours-adaptive-int8_test.json"; do
+for pair in "ours:docs/results/shipped/ours_test.json" "ours-adaptive-int8:docs/results/shipped/ours-adaptive-int8_test.json"; do
   agent=${pair%%:*} report=${pair#*:}
   head -50 "$fixture/${agent}_test_trace.jsonl" | cmp - "crate/tests/fixtures/${agent}_test_trace50.jsonl" ||
     fail "the native trace of $agent differs from crate/tests/fixtures/${agent}_test_trace50.jsonl"

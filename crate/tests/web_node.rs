@@ -30,7 +30,7 @@ const OURS: Shipped = Shipped {
     json: OURS_JSON,
     bpk: OURS_BPK,
     trace: include_str!("fixtures/ours_test_trace50.jsonl"),
-    report: include_str!("../../docs/results/reproduce-v3/ours-s1/test.json"),
+    report: include_str!("../../docs/results/shipped/ours_test.json"),
 };
 
 const OURS_ADAPTIVE_INT8: Shipped = Shipped {
@@ -38,7 +38,7 @@ const OURS_ADAPTIVE_INT8: Shipped = Shipped {
     json: include_str!("../../web/weights/ours-adaptive-int8.json"),
     bpk: include_bytes!("../../web/weights/ours-adaptive-int8.bpk"),
     trace: include_str!("fixtures/ours-adaptive-int8_test_trace50.jsonl"),
-    report: include_str!("../../docs/results/int8/ours-adaptive-int8_test.json"),
+    report: include_str!("../../docs/results/shipped/ours-adaptive-int8_test.json"),
 };
 
 fn loaded(policy: &Shipped) -> App {

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# Ships trained agents to the page: copies one frozen encoder and three policies into
+# web/weights/ (ours, ours-adaptive and the baseline), writes their int8 copies (eval quantise),
+# scores all six on the 1000 test episodes into docs/results/shipped/, and rewrites the fixtures
+# the page's Node test compares against (the first 50 episodes of ours' and ours-adaptive-int8's
+# native traces). A policy trained on another encoder than ENCODER is refused.
+#
+#   ENCODER=runs/encoder-v4 OURS=runs/reproduce-v4/ours-s2/weights/ours \
+#   ADAPTIVE=runs/reproduce-v4/ours-adaptive-s2/weights/ours-adaptive \
+#   BASELINE=runs/reproduce-v4/baseline-s2/weights/baseline scripts/ship.sh
+#
+# Each policy is named by its path without the extension (NAME.json + NAME.bpk). Commit what it
+# writes in one commit: every ship rewrites ~115 MB of weights.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+fail() { echo "ship.sh: $*" >&2; exit 1; }
+: "${ENCODER:?ENCODER=DIR (holding encoder.json and encoder.bpk) is required}"
+: "${OURS:?OURS=PATH (ours.json and ours.bpk without the extension) is required}"
+: "${ADAPTIVE:?ADAPTIVE=PATH (the adaptive ours, without the extension) is required}"
+: "${BASELINE:?BASELINE=PATH (the baseline, without the extension) is required}"
+
+field() { node -e 'const m = require(process.argv[1]); console.log(m[process.argv[2]] ?? "")' "$PWD/$1" "$2"; }
+model_name() { node -e 'const m = require(process.argv[1]).model; console.log(m.adaptation ? (m.kind === "baseline" ? "savn" : m.kind + "-adaptive") : m.kind)' "$PWD/$1"; }
+
+for f in "$ENCODER/encoder.json" "$ENCODER/encoder.bpk"; do [ -s "$f" ] || fail "$f is missing"; done
+encoder_sha=$(field "$ENCODER/encoder.json" sha256)
+for pair in "ours:$OURS" "ours-adaptive:$ADAPTIVE" "baseline:$BASELINE"; do
+  want=${pair%%:*} path=${pair#*:}
+  for f in "$path.json" "$path.bpk"; do [ -s "$f" ] || fail "$f is missing"; done
+  got=$(model_name "$path.json")
+  [ "$got" = "$want" ] || fail "$path.json is a '$got' policy, not '$want'"
+  [ "$(field "$path.json" encoder_sha256)" = "$encoder_sha" ] ||
+    fail "$path.json was trained on another encoder than $ENCODER/encoder.bpk (SHA-256 differs)"
+done
+
+cargo build --release --quiet --bin eval
+eval_bin=${CARGO_TARGET_DIR:-target}/release/eval
+out=web/weights
+# Staged first, so that the sources may be web/weights' own files.
+stage=target/ship-stage
+rm -rf "$stage"
+mkdir -p "$stage"
+cp "$ENCODER/encoder.json" "$ENCODER/encoder.bpk" "$stage/"
+for pair in "ours-adaptive:$ADAPTIVE" "ours:$OURS" "baseline:$BASELINE"; do
+  name=${pair%%:*} path=${pair#*:}
+  cp "$path.json" "$stage/$name.json"
+  cp "$path.bpk" "$stage/$name.bpk"
+done
+rm -f "$out"/*.bpk "$out"/*.json
+mv "$stage"/* "$out/"
+echo '{"policies":["ours-adaptive","ours","baseline"]}' > "$out/index.json"
+for name in ours-adaptive ours baseline; do "$eval_bin" quantise "$out/$name.json"; done
+
+reports=docs/results/shipped
+mkdir -p "$reports" crate/tests/fixtures
+rm -f "$reports"/*
+for name in ours-adaptive ours baseline ours-adaptive-int8 ours-int8 baseline-int8; do
+  trace=target/ship-$name-trace.jsonl
+  "$eval_bin" --agent model --weights "$out/$name.json" --split test --trace "$trace" \
+    --json "$reports/${name}_test.json" > "$reports/${name}_test.md"
+  echo "$name: $(grep -m1 -i 'overall' "$reports/${name}_test.md")"
+  case $name in ours|ours-adaptive-int8) head -50 "$trace" > "crate/tests/fixtures/${name}_test_trace50.jsonl" ;; esac
+done
+echo "shipped to $out; reports in $reports; fixtures in crate/tests/fixtures"
