@@ -180,21 +180,20 @@ impl Measured {
                 .map(|e| bootstrap_intervals_95(&e)),
             _ => None,
         };
-        let mut m = Measured {
-            mean: [0.0; 4],
-            interval: [None; 4],
-            cells: Default::default(),
-        };
-        for k in 0..4 {
-            let v: Vec<f64> = values.iter().map(|c| c[k]).collect();
-            m.mean[k] = v.iter().sum::<f64>() / v.len().max(1) as f64;
-            m.interval[k] = seed_interval_95(&v).or(bootstrap.map(|b| b[k]));
-            m.cells[k] = match m.interval[k] {
-                Some([lo, hi]) => format!("{} [{lo:.2}–{hi:.2}]", mean_and_spread(&v)),
-                None => mean_and_spread(&v),
-            };
+        let column = |k: usize| -> Vec<f64> { values.iter().map(|c| c[k]).collect() };
+        let mean: [f64; 4] =
+            std::array::from_fn(|k| column(k).iter().sum::<f64>() / runs.len().max(1) as f64);
+        let interval: [Option<Interval>; 4] =
+            std::array::from_fn(|k| seed_interval_95(&column(k)).or(bootstrap.map(|b| b[k])));
+        let cells = std::array::from_fn(|k| match interval[k] {
+            Some([lo, hi]) => format!("{} [{lo:.2}–{hi:.2}]", mean_and_spread(&column(k))),
+            None => mean_and_spread(&column(k)),
+        });
+        Measured {
+            mean,
+            interval,
+            cells,
         }
-        m
     }
 }
 
