@@ -853,7 +853,9 @@ mod tests {
         let mut sampler =
             TrainingSampler::cycling(tasks.iter().map(|e| (world.clone(), e.clone())).collect());
         let mut rng = Rng::new(3);
-        for _ in 0..200 {
+        // 400 rounds: after 200 the margin was at least 8 on an Intel AVX-512 machine and 7 on an AMD
+        // AVX2 one (the gemm kernels' sums differ, and training amplifies that).
+        for _ in 0..400 {
             let (loss, tape, _) =
                 a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
             policy = apply_update(policy, &mut optim, UpdateRule::Rounds, loss, tape, 12, 1e-4).0;
