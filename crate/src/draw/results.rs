@@ -176,8 +176,7 @@ impl Measured {
                 .report
                 .episode_scores()
                 .ok()
-                .filter(|e| !e.is_empty())
-                .map(|e| bootstrap_intervals_95(&e)),
+                .and_then(|e| bootstrap_intervals_95(&e)),
             _ => None,
         };
         let column = |k: usize| -> Vec<f64> { values.iter().map(|c| c[k]).collect() };
@@ -217,6 +216,10 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
     for r in runs {
         by_system.entry(r.system.as_str()).or_default().push(r);
     }
+    let measured: BTreeMap<&str, Measured> = by_system
+        .iter()
+        .map(|(system, got)| (*system, Measured::of(got)))
+        .collect();
     let mut out = String::new();
     for (table, title) in [
         (1u8, "Table 1: navigation on the 1000 test episodes"),
@@ -238,7 +241,10 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
                     .collect::<Vec<_>>()
                     .join(", ")
             };
-            let ours = Measured::of(&got).cells;
+            let ours = match measured.get(row.system) {
+                Some(m) => m.cells.clone(),
+                None => Measured::of(&[]).cells,
+            };
             let first = got.first();
             let paper: Vec<String> = match row.numbers {
                 Some(n) => n.iter().map(|v| format!("{v:.2}")).collect(),
@@ -268,7 +274,7 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
         }
         out += "\n";
     }
-    out += &orderings_markdown(&by_system);
+    out += &orderings_markdown(&measured);
     out += "### Success by room type (mean over seeds)\n\n";
     let rooms: Vec<String> = runs
         .first()
@@ -344,11 +350,11 @@ impl Ordering {
 
 /// Every pair of measured systems that the paper ranks (both with its numbers), on Success and
 /// SPL: the paper's order and whether ours agrees.
-fn orderings_markdown(by_system: &BTreeMap<&str, Vec<&RunResult>>) -> String {
+fn orderings_markdown(measured: &BTreeMap<&str, Measured>) -> String {
     let mut ranked: Vec<&PaperRow> = Vec::new();
     for row in PAPER_ROWS {
         if row.numbers.is_some()
-            && by_system.contains_key(row.system)
+            && measured.contains_key(row.system)
             && !ranked.iter().any(|r| r.system == row.system)
         {
             ranked.push(row);
@@ -368,8 +374,7 @@ fn orderings_markdown(by_system: &BTreeMap<&str, Vec<&RunResult>>) -> String {
                 } else {
                     (b, a, pb, pa)
                 };
-                let mb = Measured::of(&by_system[better.system]);
-                let mw = Measured::of(&by_system[worse.system]);
+                let (mb, mw) = (&measured[better.system], &measured[worse.system]);
                 let order =
                     Ordering::of((mb.mean[k], mb.interval[k]), (mw.mean[k], mw.interval[k]));
                 out += &format!(

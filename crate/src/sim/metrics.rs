@@ -33,30 +33,25 @@ pub struct Summary {
 
 impl Summary {
     pub fn of(outcomes: &[&Outcome]) -> Summary {
-        let mean = |v: &[f64]| {
-            if v.is_empty() {
-                0.0
-            } else {
-                100.0 * v.iter().sum::<f64>() / v.len() as f64
-            }
-        };
-        let s: Vec<f64> = outcomes.iter().map(|o| o.success as u8 as f64).collect();
-        let p: Vec<f64> = outcomes
+        let scores: Vec<EpisodeScore> = outcomes
             .iter()
-            .map(|o| spl(o.success, o.optimal, o.taken))
+            .map(|o| EpisodeScore {
+                optimal: o.optimal,
+                taken: o.taken,
+                success: o.success,
+            })
             .collect();
-        let long: Vec<usize> = (0..outcomes.len())
-            .filter(|&i| outcomes[i].optimal >= LONG_EPISODE_L)
-            .collect();
-        let sl: Vec<f64> = long.iter().map(|&i| s[i]).collect();
-        let pl: Vec<f64> = long.iter().map(|&i| p[i]).collect();
+        let [spl, success, spl_l5, success_l5] = EpisodeScore::columns(&scores);
         Summary {
             episodes: outcomes.len(),
-            success: mean(&s),
-            spl: mean(&p),
-            success_l5: mean(&sl),
-            spl_l5: mean(&pl),
-            episodes_l5: long.len(),
+            success,
+            spl,
+            success_l5,
+            spl_l5,
+            episodes_l5: scores
+                .iter()
+                .filter(|e| e.optimal >= LONG_EPISODE_L)
+                .count(),
         }
     }
 }
@@ -243,11 +238,13 @@ pub const BOOTSTRAP_RESAMPLES: usize = 2000;
 const BOOTSTRAP_SEED: u64 = 0x5eed_b007;
 
 /// The 95% percentile-bootstrap intervals of the paper's four columns (SPL, Success, SPL L≥5,
-/// Success L≥5) of one run: its episodes resampled with replacement `BOOTSTRAP_RESAMPLES` times.
-pub fn bootstrap_intervals_95(episodes: &[EpisodeScore]) -> [Interval; 4] {
+/// Success L≥5) of one run: its episodes resampled with replacement `BOOTSTRAP_RESAMPLES` times;
+/// `None` without episodes.
+pub fn bootstrap_intervals_95(episodes: &[EpisodeScore]) -> Option<[Interval; 4]> {
+    let first = *episodes.first()?;
     let mut rng = Rng::new(BOOTSTRAP_SEED);
     let mut draws: [Vec<f64>; 4] = Default::default();
-    let mut sample = vec![episodes[0]; episodes.len()];
+    let mut sample = vec![first; episodes.len()];
     for _ in 0..BOOTSTRAP_RESAMPLES {
         for slot in sample.iter_mut() {
             *slot = episodes[rng.below(episodes.len())];
@@ -256,11 +253,11 @@ pub fn bootstrap_intervals_95(episodes: &[EpisodeScore]) -> [Interval; 4] {
             draws[k].push(v);
         }
     }
-    draws.map(|mut v| {
+    Some(draws.map(|mut v| {
         v.sort_by(f64::total_cmp);
         let at = |q: f64| v[((q * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
         [at(0.025), at(0.975)]
-    })
+    }))
 }
 
 /// Student's t at 97.5% for 1–30 degrees of freedom (beyond, the normal's 1.96 is within 2%).
@@ -404,12 +401,14 @@ mod tests {
                 success: i % 5 < 2,
             })
             .collect();
-        let [_, success, _, _] = bootstrap_intervals_95(&episodes);
+        let [_, success, _, _] = bootstrap_intervals_95(&episodes).unwrap();
         let half = (success[1] - success[0]) / 2.0;
         assert!((half - 3.04).abs() < 0.3, "half-width {half}");
         assert!(success[0] < 40.0 && 40.0 < success[1], "{success:?}");
         // The same episodes give the same interval: the stream is fixed.
-        assert_eq!(bootstrap_intervals_95(&episodes)[1], success);
+        assert_eq!(bootstrap_intervals_95(&episodes).unwrap()[1], success);
+        // No episodes, no interval.
+        assert_eq!(bootstrap_intervals_95(&[]), None);
     }
 
     #[test]
