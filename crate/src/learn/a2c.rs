@@ -853,12 +853,13 @@ mod tests {
         let mut sampler =
             TrainingSampler::cycling(tasks.iter().map(|e| (world.clone(), e.clone())).collect());
         let mut rng = Rng::new(3);
-        // 400 rounds: after 200 the margin was at least 8 on an Intel AVX-512 machine and 7 on an AMD
-        // AVX2 one (the gemm kernels' sums differ, and training amplifies that).
-        for _ in 0..400 {
+        // 100 rounds at a learning rate of 1e-3 (ten times the paper's, so the test is short):
+        // 95 successes against Random's 14 on this AMD AVX2 machine; at 50 rounds it had not yet
+        // learned (6). The paper's 1e-4 needed 400 rounds for a margin of 7.
+        for _ in 0..100 {
             let (loss, tape, _) =
                 a2c_loss(&policy, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-            policy = apply_update(policy, &mut optim, UpdateRule::Rounds, loss, tape, 12, 1e-4).0;
+            policy = apply_update(policy, &mut optim, UpdateRule::Rounds, loss, tape, 12, 1e-3).0;
         }
         let episodes: Vec<Episode> = tasks
             .iter()
@@ -890,10 +891,12 @@ mod tests {
                     .success
             })
             .count();
+        println!("trained {ours} vs random {random} successes");
         // Random's count over 200 trials has a standard deviation of about sqrt(14) = 3.7: a
-        // margin of 8 is over two of them (the run is seeded, so the outcome is fixed).
+        // margin of 40 is ten of them, and half of what the run measured (the run is seeded, so
+        // the outcome is fixed on one machine; other CPUs' sums differ slightly).
         assert!(
-            ours >= random + 8,
+            ours >= random + 40,
             "trained {ours} vs random {random} successes out of {}",
             episodes.len()
         );
