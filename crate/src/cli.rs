@@ -21,6 +21,14 @@ pub fn progress_bar(len: u64, template: &str) -> ProgressBar {
 
 /// Generates the worlds (scene, pose graph, visibility) of `ids` in parallel, with a bar.
 pub fn build_worlds(ids: &[SceneId]) -> HashMap<SceneId, Arc<World>> {
+    build_worlds_with(ids, World::generate)
+}
+
+/// [`build_worlds`] with each world made by `make` (such as [`World::generate_zero_shot`]).
+pub fn build_worlds_with(
+    ids: &[SceneId],
+    make: fn(SceneId) -> World,
+) -> HashMap<SceneId, Arc<World>> {
     let bar = progress_bar(
         ids.len() as u64,
         "{msg:>14} [{bar:40}] {pos}/{len} {elapsed_precise}",
@@ -29,7 +37,7 @@ pub fn build_worlds(ids: &[SceneId]) -> HashMap<SceneId, Arc<World>> {
     let worlds = ids
         .par_iter()
         .map(|&id| {
-            let world = Arc::new(World::generate(id));
+            let world = Arc::new(make(id));
             bar.inc(1);
             (id, world)
         })

@@ -71,6 +71,17 @@ pub(crate) mod testutil {
                 .collect()
         })
     }
+
+    /// The test scenes with the zero-shot targets' visibility tabled.
+    pub fn zero_shot_worlds() -> &'static [Arc<World>] {
+        static SET: OnceLock<Vec<Arc<World>>> = OnceLock::new();
+        SET.get_or_init(|| {
+            SceneId::all_in(Split::Test)
+                .par_iter()
+                .map(|&id| Arc::new(World::generate_zero_shot(id)))
+                .collect()
+        })
+    }
 }
 
 /// The layers' rules (ARCHITECTURE.md), checked over the sources, test code left out: the

@@ -29,7 +29,7 @@ use spatial_nav::artifacts::{
 };
 use spatial_nav::checkpoint::{parse_files, CheckpointFiles, Progress};
 use spatial_nav::encoder::Encoder;
-use spatial_nav::episodes::{EpisodeSet, TEST_JSON, VAL_JSON};
+use spatial_nav::episodes::{EpisodeSet, TEST_JSON, VAL_JSON, ZERO_SHOT_JSON};
 use spatial_nav::model::{LearnedLoss, Policy};
 use spatial_nav::rng::Rng;
 use spatial_nav::rules::Pose;
@@ -210,7 +210,7 @@ fn fuzz_learned_loss_record() {
 /// which would hold the rate to a few per second).
 fn episode_seeds() -> Vec<Vec<u8>> {
     let mut seeds = Vec::new();
-    for json in [VAL_JSON, TEST_JSON] {
+    for json in [VAL_JSON, TEST_JSON, ZERO_SHOT_JSON] {
         let set = EpisodeSet::from_json(json).expect("a committed episode file");
         let spread: Vec<_> = set.episodes.iter().step_by(167).cloned().collect();
         for episodes in [
@@ -220,6 +220,7 @@ fn episode_seeds() -> Vec<Vec<u8>> {
         ] {
             let part = EpisodeSet {
                 split: set.split,
+                zero_shot: set.zero_shot,
                 seed: set.seed,
                 episodes,
             };
@@ -232,8 +233,9 @@ fn episode_seeds() -> Vec<Vec<u8>> {
 #[test]
 fn fuzz_episode_file() {
     // Files that parse are checked against their scenes, as `eval --episodes` does; scenes
-    // are generated once each.
-    let worlds: RefCell<HashMap<SceneId, Arc<World>>> = RefCell::new(HashMap::new());
+    // are generated once each (zero-shot sets' with the zero-shot classes tabled, as eval
+    // builds them).
+    let worlds: RefCell<HashMap<(SceneId, bool), Arc<World>>> = RefCell::new(HashMap::new());
     fuzz_bytes("episode-file", Corpus::text(episode_seeds()), |b| {
         let Ok(set) = EpisodeSet::from_json(&text(b)) else {
             return false;
@@ -241,8 +243,14 @@ fn fuzz_episode_file() {
         let mut worlds = worlds.borrow_mut();
         let _ = set.verify(&mut |id| {
             worlds
-                .entry(id)
-                .or_insert_with(|| Arc::new(World::generate(id)))
+                .entry((id, set.zero_shot))
+                .or_insert_with(|| {
+                    Arc::new(if set.zero_shot {
+                        World::generate_zero_shot(id)
+                    } else {
+                        World::generate(id)
+                    })
+                })
                 .clone()
         });
         let again =

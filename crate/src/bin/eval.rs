@@ -9,8 +9,11 @@
 use clap::{Parser, Subcommand};
 use rayon::prelude::*;
 use spatial_nav::agents::{episode_seed, run_episode, Agent, OracleAgent, RandomAgent};
-use spatial_nav::cli::{build_worlds, progress_bar};
-use spatial_nav::episodes::{fixed_set, generate_set, scene_episodes, Episode, EpisodeSet};
+use spatial_nav::cli::{build_worlds, build_worlds_with, progress_bar};
+use spatial_nav::episodes::{
+    generate_set, generate_zero_shot_set, named_set, scene_episodes, Episode, EpisodeSet,
+    ZERO_SHOT_NAME,
+};
 use spatial_nav::metrics::{FailureModes, Outcome, Report};
 use spatial_nav::results::{tables_markdown, RunResult};
 use spatial_nav::rng::Rng;
@@ -81,8 +84,9 @@ struct EpisodeArgs {
     /// by default an adaptive policy adapts every episode as in training).
     #[arg(long)]
     no_adapt: bool,
-    /// Split whose fixed episodes (or scenes, with --sample) are used: val or test.
-    #[arg(long, default_value = "test", value_parser = ["val", "test"])]
+    /// Split whose fixed episodes (or scenes, with --sample) are used: val, test, or zeroshot
+    /// (250 episodes in the test scenes whose targets are never training targets).
+    #[arg(long, default_value = "test", value_parser = ["val", "test", "zeroshot"])]
     split: String,
     /// Evaluate the episodes of this file instead of the committed set.
     #[arg(long, value_name = "FILE")]
@@ -478,7 +482,15 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
     if args.agent != "model" {
         make_agent(&args.agent)?;
     }
-    let split = Split::parse(&args.split)?;
+    let zero_shot_split = args.split == ZERO_SHOT_NAME;
+    if zero_shot_split && args.sample.is_some() {
+        return Err("--sample draws training-target episodes; --split zeroshot is a fixed set (leave out --sample)".into());
+    }
+    let split = if zero_shot_split {
+        Split::Test
+    } else {
+        Split::parse(&args.split)?
+    };
     let set: EpisodeSet = if let Some(path) = &args.episodes {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
@@ -494,13 +506,18 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
         }
         EpisodeSet {
             split,
+            zero_shot: false,
             seed: args.seed,
             episodes,
         }
     } else {
-        fixed_set(split)?
+        named_set(&args.split)?
     };
-    let worlds = build_worlds(&set.scenes());
+    let worlds = if set.zero_shot {
+        build_worlds_with(&set.scenes(), World::generate_zero_shot)
+    } else {
+        build_worlds(&set.scenes())
+    };
     if args.episodes.is_some() {
         let mut lookup = |id: SceneId| worlds[&id].clone();
         set.verify(&mut lookup)?;
@@ -551,7 +568,7 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
     let label = match (&args.episodes, args.sample) {
         (Some(p), _) => p.display().to_string(),
         (None, Some(n)) => format!("{} (sample of {n}, seed {})", split.name(), args.seed),
-        _ => split.name().to_string(),
+        _ => set.name().to_string(),
     };
     let report = Report::new(&agent_name, &label, &outcomes);
     print!("{}", report.to_markdown());
@@ -668,5 +685,16 @@ fn write_data(args: WriteDataArgs) -> Result<(), String> {
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         println!("wrote {} ({} episodes)", path.display(), set.episodes.len());
     }
+    let test_ids = SceneId::all_in(Split::Test);
+    let zero_shot_worlds = build_worlds_with(&test_ids, World::generate_zero_shot);
+    let test: Vec<Arc<World>> = test_ids
+        .iter()
+        .map(|id| zero_shot_worlds[id].clone())
+        .collect();
+    let set = generate_zero_shot_set(&test);
+    let path = dir.join(format!("episodes_{ZERO_SHOT_NAME}.json"));
+    std::fs::write(&path, set.to_json())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    println!("wrote {} ({} episodes)", path.display(), set.episodes.len());
     Ok(())
 }

@@ -173,6 +173,28 @@ impl ObjectClass {
         RoomType::ALL.iter().any(|r| r.targets().contains(&self))
     }
 
+    /// True for the classes a zero-shot episode may ask for: never a training target in any
+    /// room type, and a thing one walks up to — not the room's shell (floor, wall, ceiling,
+    /// door, window) nor a surface that lines it (counter top, cabinet, rug), which are in
+    /// view from almost everywhere.
+    pub fn is_zero_shot_target(self) -> bool {
+        use ObjectClass::*;
+        !self.is_target()
+            && !matches!(
+                self,
+                Floor | Wall | Ceiling | Door | Window | CounterTop | Cabinet | Rug
+            )
+    }
+
+    /// Every zero-shot target class, in catalogue order.
+    pub fn zero_shot_targets() -> Vec<ObjectClass> {
+        Self::ALL
+            .iter()
+            .copied()
+            .filter(|c| c.is_zero_shot_target())
+            .collect()
+    }
+
     /// A fixed colour per class for the top-down map and legends.
     pub fn map_colour(self) -> [u8; 3] {
         use ObjectClass::*;

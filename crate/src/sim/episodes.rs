@@ -1,5 +1,5 @@
-//! Episodes: the fixed validation and test sets (SPEC §3), their file format and loader, and the
-//! training sampler.
+//! Episodes: the fixed validation and test sets (SPEC §3), the zero-shot set, their file format
+//! and loader, and the training sampler.
 
 use crate::catalog::{ObjectClass, RoomType};
 use crate::generate::GENERATOR_VERSION;
@@ -14,6 +14,11 @@ pub const EPISODES_PER_SCENE: usize = 50;
 /// Seeds of the committed sets; changing one changes the benchmark.
 pub const VAL_SEED: u64 = 2021_0021;
 pub const TEST_SEED: u64 = 2021_0026;
+pub const ZERO_SHOT_SEED: u64 = 2021_0027;
+/// Episodes of the zero-shot set, over the 20 test scenes (13 and 12 in turn: 63 or 62 a room).
+pub const ZERO_SHOT_EPISODES: usize = 250;
+/// The zero-shot set's name in files and on the command line (`--split zeroshot`).
+pub const ZERO_SHOT_NAME: &str = "zeroshot";
 pub const FORMAT: &str = "spatial-nav-episodes";
 pub const FORMAT_VERSION: u32 = 1;
 
@@ -55,18 +60,31 @@ struct EpisodeFileRecord {
 /// A named, versioned list of episodes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EpisodeSet {
+    /// The split its scenes come from.
     pub split: Split,
+    /// Whether its targets are zero-shot classes ([`ObjectClass::is_zero_shot_target`]), never
+    /// the room's training targets; such a set is named `zeroshot` and lies in the test scenes.
+    pub zero_shot: bool,
     pub seed: u64,
     pub episodes: Vec<Episode>,
 }
 
 impl EpisodeSet {
+    /// `val`, `test`, or `zeroshot`: the name in files, reports and `--split`.
+    pub fn name(&self) -> &'static str {
+        if self.zero_shot {
+            ZERO_SHOT_NAME
+        } else {
+            self.split.name()
+        }
+    }
+
     pub fn to_json(&self) -> String {
         let rec = EpisodeFileRecord {
             format: FORMAT.into(),
             format_version: FORMAT_VERSION,
             generator_version: GENERATOR_VERSION,
-            split: self.split.name().into(),
+            split: self.name().into(),
             seed: self.seed,
             episodes: self
                 .episodes
@@ -122,19 +140,33 @@ impl EpisodeSet {
                 rec.generator_version
             ));
         }
-        let split = Split::parse(&rec.split)?;
+        let zero_shot = rec.split == ZERO_SHOT_NAME;
+        let split = if zero_shot {
+            Split::Test
+        } else {
+            Split::parse(&rec.split)?
+        };
         let mut episodes = Vec::with_capacity(rec.episodes.len());
         for (i, e) in rec.episodes.iter().enumerate() {
             let bad = |what: String| format!("episode {i}: {what}");
             let scene = SceneId::parse(&e.scene).map_err(bad)?;
             let target = ObjectClass::from_name(&e.target)
                 .ok_or_else(|| bad(format!("unknown target class '{}'", e.target)))?;
-            if !scene.room.targets().contains(&target) {
+            if zero_shot && !target.is_zero_shot_target() {
+                return Err(bad(format!(
+                    "{} is not a zero-shot target (it is a training target, or part of the room)",
+                    e.target
+                )));
+            }
+            if !zero_shot && !scene.room.targets().contains(&target) {
                 return Err(bad(format!(
                     "{} is not a target in {}",
                     e.target,
                     scene.room.name()
                 )));
+            }
+            if zero_shot && scene.split() != Split::Test {
+                return Err(bad(format!("{scene} is not a test scene")));
             }
             if e.rotation % 45 != 0 || e.rotation >= 360 {
                 return Err(bad(format!(
@@ -159,6 +191,7 @@ impl EpisodeSet {
         }
         Ok(EpisodeSet {
             split,
+            zero_shot,
             seed: rec.seed,
             episodes,
         })
@@ -171,6 +204,13 @@ impl EpisodeSet {
     ) -> Result<(), String> {
         for (i, e) in self.episodes.iter().enumerate() {
             let w = world_of(e.scene);
+            if !w.tables(e.target) {
+                return Err(format!(
+                    "episode {i}: the world of {} does not table {}'s visibility (a zero-shot set needs World::generate_zero_shot)",
+                    e.scene,
+                    e.target.name()
+                ));
+            }
             if !w.is_start_cell(e.start.col, e.start.row) {
                 return Err(format!(
                     "episode {i}: start ({}, {}) is not a navigable start cell of {}",
@@ -203,9 +243,18 @@ pub fn sample_episode(
     rng: &mut Rng,
     distances: &mut Vec<Option<Vec<u32>>>,
 ) -> Episode {
-    let room = world.scene.id.room;
+    sample_episode_among(world, world.scene.id.room.targets(), rng, distances)
+}
+
+/// [`sample_episode`] with the target uniform over `targets`, each visible from some state of
+/// the main component (or the draw would not end).
+fn sample_episode_among(
+    world: &World,
+    targets: &[ObjectClass],
+    rng: &mut Rng,
+    distances: &mut Vec<Option<Vec<u32>>>,
+) -> Episode {
     let cells = world.start_cells();
-    let targets = room.targets();
     if distances.len() != targets.len() {
         *distances = vec![None; targets.len()];
     }
@@ -259,7 +308,48 @@ pub fn generate_set(split: Split, worlds: &[std::sync::Arc<World>]) -> EpisodeSe
     }
     EpisodeSet {
         split,
+        zero_shot: false,
         seed,
+        episodes,
+    }
+}
+
+/// The zero-shot classes a test scene can ask for: present and visible from its main component.
+/// `world` must table them ([`World::generate_zero_shot`]).
+pub fn zero_shot_targets_in(world: &World) -> Vec<ObjectClass> {
+    ObjectClass::zero_shot_targets()
+        .into_iter()
+        .filter(|&c| world.tables(c) && world.reachable_visible(c))
+        .collect()
+}
+
+/// Generates the zero-shot set: `ZERO_SHOT_EPISODES` episodes over the test scenes in order (13
+/// and 12 a scene in turn), each target uniform over the scene's [`zero_shot_targets_in`].
+/// The worlds must be built by [`World::generate_zero_shot`].
+pub fn generate_zero_shot_set(worlds: &[std::sync::Arc<World>]) -> EpisodeSet {
+    let ids = SceneId::all_in(Split::Test);
+    let mut episodes = Vec::with_capacity(ZERO_SHOT_EPISODES);
+    for (i, id) in ids.iter().enumerate() {
+        let w = worlds
+            .iter()
+            .find(|w| w.scene.id == *id)
+            .expect("a world for every test scene");
+        let targets = zero_shot_targets_in(w);
+        assert!(
+            !targets.is_empty(),
+            "{id} has no zero-shot target in view (is it built by World::generate_zero_shot?)"
+        );
+        let count = ZERO_SHOT_EPISODES / ids.len() + usize::from(i % 2 == 0);
+        let mut rng = Rng::derived(ZERO_SHOT_SEED, &[id.room.index() as u64, id.index as u64]);
+        let mut cache = Vec::new();
+        for _ in 0..count {
+            episodes.push(sample_episode_among(w, &targets, &mut rng, &mut cache));
+        }
+    }
+    EpisodeSet {
+        split: Split::Test,
+        zero_shot: true,
+        seed: ZERO_SHOT_SEED,
         episodes,
     }
 }
@@ -267,6 +357,23 @@ pub fn generate_set(split: Split, worlds: &[std::sync::Arc<World>]) -> EpisodeSe
 /// The committed sets, compiled in so the browser has them too.
 pub const VAL_JSON: &str = include_str!("../../data/episodes_val.json");
 pub const TEST_JSON: &str = include_str!("../../data/episodes_test.json");
+pub const ZERO_SHOT_JSON: &str = include_str!("../../data/episodes_zeroshot.json");
+
+/// The committed zero-shot set (250 episodes in the test scenes).
+pub fn zero_shot_set() -> Result<EpisodeSet, String> {
+    static SET: std::sync::OnceLock<Result<EpisodeSet, String>> = std::sync::OnceLock::new();
+    SET.get_or_init(|| EpisodeSet::from_json(ZERO_SHOT_JSON))
+        .clone()
+}
+
+/// The committed set named `name`: `val`, `test` or `zeroshot`.
+pub fn named_set(name: &str) -> Result<EpisodeSet, String> {
+    if name.trim().eq_ignore_ascii_case(ZERO_SHOT_NAME) {
+        zero_shot_set()
+    } else {
+        fixed_set(Split::parse(name).map_err(|e| format!("{e}, or {ZERO_SHOT_NAME}"))?)
+    }
+}
 
 /// The committed fixed set of `split` (val or test).
 pub fn fixed_set(split: Split) -> Result<EpisodeSet, String> {
@@ -449,6 +556,82 @@ mod tests {
             rooms.insert(ep.scene.room);
         }
         assert_eq!(rooms.len(), 2);
+    }
+
+    #[test]
+    fn committed_zero_shot_set_is_a_fresh_regeneration_of_never_trained_targets() {
+        let worlds = crate::testutil::zero_shot_worlds();
+        let fresh = generate_zero_shot_set(worlds);
+        let committed = zero_shot_set().unwrap();
+        assert_eq!(fresh, committed);
+        assert_eq!(fresh.to_json(), ZERO_SHOT_JSON);
+        assert_eq!(committed.episodes.len(), ZERO_SHOT_EPISODES);
+        assert_eq!(committed.name(), "zeroshot");
+        for room in RoomType::ALL {
+            let n = committed
+                .episodes
+                .iter()
+                .filter(|e| e.scene.room == room)
+                .count();
+            assert!(n == 62 || n == 63, "{room:?}: {n}");
+        }
+        for e in &committed.episodes {
+            assert!(e.scene.split() == Split::Test && e.start.horizon == 0);
+            assert!(!e.target.is_target(), "{e:?} asks for a training target");
+            assert!(e.target.is_zero_shot_target());
+        }
+        // L by BFS in the same worlds, and more than a handful of classes asked for.
+        let mut lookup = |id: SceneId| worlds.iter().find(|w| w.scene.id == id).unwrap().clone();
+        committed.verify(&mut lookup).unwrap();
+        let classes: std::collections::BTreeSet<_> =
+            committed.episodes.iter().map(|e| e.target).collect();
+        assert!(classes.len() >= 10, "{classes:?}");
+        assert_eq!(
+            EpisodeSet::from_json(&committed.to_json()).unwrap(),
+            committed
+        );
+    }
+
+    #[test]
+    fn zero_shot_tables_leave_the_targets_table_alone() {
+        let id = SceneId {
+            room: RoomType::Bedroom,
+            index: 27,
+        };
+        let plain = World::generate(id);
+        let zero = World::generate_zero_shot(id);
+        let n = plain.state_count() as crate::world::StateId;
+        assert!((0..n).all(|s| plain.visible(s) == zero.visible(s)));
+        assert!(ObjectClass::Bed.is_zero_shot_target());
+        assert!(!plain.tables(ObjectClass::Bed) && zero.tables(ObjectClass::Bed));
+        assert!(zero.reachable_visible(ObjectClass::Bed));
+        assert!(!plain.reachable_visible(ObjectClass::Bed));
+    }
+
+    #[test]
+    fn zero_shot_files_refuse_training_targets_and_other_splits() {
+        let good = zero_shot_set().unwrap().to_json();
+        let first_target = zero_shot_set().unwrap().episodes[0].target.name();
+        let kitchen = good.replacen(
+            &format!("\"target\":\"{first_target}\""),
+            "\"target\":\"Toaster\"",
+            1,
+        );
+        let err = EpisodeSet::from_json(&kitchen).unwrap_err();
+        assert!(
+            err.contains("episode 0: Toaster is not a zero-shot target"),
+            "{err}"
+        );
+        let val_scene = good.replacen("\"scene\":\"kitchen:26\"", "\"scene\":\"kitchen:21\"", 1);
+        let err = EpisodeSet::from_json(&val_scene).unwrap_err();
+        assert!(err.contains("kitchen:21 is not a test scene"), "{err}");
+        // Checked against worlds that table only the room's targets, it is refused, not a panic.
+        let plain = crate::testutil::worlds(Split::Test);
+        let mut lookup = |id: SceneId| plain.iter().find(|w| w.scene.id == id).unwrap().clone();
+        let err = zero_shot_set().unwrap().verify(&mut lookup).unwrap_err();
+        assert!(err.contains("does not table"), "{err}");
+        let err = named_set("zeroshots").unwrap_err();
+        assert!(err.contains("or zeroshot"), "{err}");
     }
 
     #[test]

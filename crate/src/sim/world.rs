@@ -34,6 +34,12 @@ pub struct World {
     /// Visible target instances per state (CSR).
     vis_start: Vec<u32>,
     vis_ids: Vec<u16>,
+    /// Classes beyond the room's targets whose visibility is also tabled (zero-shot targets),
+    /// and their visible instances per state (CSR). Kept apart from the targets' table, so
+    /// everything that reads [`World::visible`] (encoder labels, probes) is unchanged.
+    extra_classes: Vec<ObjectClass>,
+    extra_start: Vec<u32>,
+    extra_ids: Vec<u16>,
 }
 
 impl World {
@@ -60,6 +66,12 @@ impl World {
         unreachable!()
     }
 
+    /// The scene `id` as [`World::generate`] makes it, with the visibility of every zero-shot
+    /// target class tabled too ([`ObjectClass::is_zero_shot_target`]).
+    pub fn generate_zero_shot(id: SceneId) -> World {
+        World::generate(id).with_visibility_of(&ObjectClass::zero_shot_targets())
+    }
+
     /// Builds the pose graph and visibility table of a scene (renders every state that has a
     /// target instance within reach).
     pub fn build(scene: Scene) -> World {
@@ -81,6 +93,9 @@ impl World {
             next: Vec::new(),
             vis_start: Vec::new(),
             vis_ids: Vec::new(),
+            extra_classes: Vec::new(),
+            extra_start: Vec::new(),
+            extra_ids: Vec::new(),
         };
         let n = world.state_count();
         let mut next = Vec::with_capacity(n);
@@ -95,23 +110,47 @@ impl World {
         }
         world.next = next;
         world.in_main = world.main_component();
-        let targets = world.scene.id.room.targets();
+        (world.vis_start, world.vis_ids) = world.visibility_table(world.scene.id.room.targets());
+        world
+    }
+
+    /// The same world with the visibility of `classes` tabled too (those that are not already
+    /// the room's targets), so that they can be episode targets: zero-shot episodes ask for
+    /// classes the agent was never trained to find.
+    pub fn with_visibility_of(mut self, classes: &[ObjectClass]) -> World {
+        let targets = self.scene.id.room.targets();
+        self.extra_classes = classes
+            .iter()
+            .copied()
+            .filter(|c| !targets.contains(c))
+            .collect();
+        (self.extra_start, self.extra_ids) = self.visibility_table(&self.extra_classes);
+        self
+    }
+
+    /// The visible instances of `classes` from every state, by the visibility rule (CSR).
+    fn visibility_table(&self, classes: &[ObjectClass]) -> (Vec<u32>, Vec<u16>) {
+        let n = self.state_count();
         let mut frame = Frame::default();
-        let mut vis_start = Vec::with_capacity(n + 1);
-        let mut vis_ids = Vec::new();
+        let mut start = Vec::with_capacity(n + 1);
+        let mut ids = Vec::new();
         for s in 0..n as StateId {
-            vis_start.push(vis_ids.len() as u32);
-            vis_ids.extend(visible_instances(
-                &world.scene,
-                world.pose(s),
-                targets,
+            start.push(ids.len() as u32);
+            ids.extend(visible_instances(
+                &self.scene,
+                self.pose(s),
+                classes,
                 &mut frame,
             ));
         }
-        vis_start.push(vis_ids.len() as u32);
-        world.vis_start = vis_start;
-        world.vis_ids = vis_ids;
-        world
+        start.push(ids.len() as u32);
+        (start, ids)
+    }
+
+    /// Whether the visibility of `class` is tabled: a room target, or a class added by
+    /// [`World::with_visibility_of`].
+    pub fn tables(&self, class: ObjectClass) -> bool {
+        self.scene.id.room.targets().contains(&class) || self.extra_classes.contains(&class)
     }
 
     pub fn state_count(&self) -> usize {
@@ -160,11 +199,19 @@ impl World {
         &self.vis_ids[self.vis_start[s as usize] as usize..self.vis_start[s as usize + 1] as usize]
     }
 
-    /// Whether an instance of `class` is visible from a state.
+    /// Whether an instance of `class` is visible from a state (false for a class whose
+    /// visibility is not tabled: see [`World::tables`]).
     pub fn sees(&self, s: StateId, class: ObjectClass) -> bool {
-        self.visible(s)
-            .iter()
-            .any(|&id| self.scene.instance(id).is_some_and(|i| i.class == class))
+        let is_class = |&id: &u16| self.scene.instance(id).is_some_and(|i| i.class == class);
+        if self.extra_classes.contains(&class) {
+            let (a, b) = (
+                self.extra_start[s as usize],
+                self.extra_start[s as usize + 1],
+            );
+            self.extra_ids[a as usize..b as usize].iter().any(is_class)
+        } else {
+            self.visible(s).iter().any(is_class)
+        }
     }
 
     /// Cells where episodes may start (the largest connected component), row-major.
@@ -185,6 +232,12 @@ impl World {
     /// BFS distance (in movement actions) from every state to the nearest state that sees
     /// `class`; `u32::MAX` where none is reachable.
     pub fn distances_to(&self, class: ObjectClass) -> Vec<u32> {
+        assert!(
+            self.tables(class),
+            "{} is neither a target of {} nor tabled by World::with_visibility_of",
+            class.name(),
+            self.scene.id
+        );
         let n = self.state_count();
         // Reverse adjacency, CSR.
         let mut indeg = vec![0u32; n + 1];
