@@ -203,6 +203,23 @@ try {
     `side by side, ours steps with the human (${paired[1]} steps for the human's ${paired[0]})`);
   await page.uncheck('#side-by-side');
 
+  // Any scene, a target never trained for: the scene's zero-shot classes are offered apart
+  // from the room's targets, and the oracle finds one.
+  await page.selectOption('#agent-a', 'oracle');
+  await page.check('input[name=mode][value=custom]');
+  await page.selectOption('#room', 'bedroom');
+  await page.selectOption('#scene', 'bedroom:27');
+  const never = await page.$$eval('#target optgroup option', (os) => os.map((o) => o.value));
+  check(never.includes('Bed') && !never.includes('Lamp'), `bedroom:27 offers its never-trained classes apart (${never.join(', ')})`);
+  await page.selectOption('#target', 'Bed');
+  await playToEnd(page);
+  const zs = await page.evaluate(() => window.spatialNav.panels[0].views.at(-1));
+  check(zs.done && zs.success, `the oracle found the Bed, never a training target, in ${zs.step} steps`);
+  await page.screenshot({ path: join(shots, 'zero_shot.png'), fullPage: true });
+  await page.check('input[name=mode][value=fixed]');
+  const zeroShot = await page.evaluate(() => window.spatialNav.episodes.zeroshot.length);
+  check(zeroShot === 250, `the zeroshot split lists its 250 episodes (${zeroShot})`);
+
   // The evaluator in its worker.
   await page.selectOption('#eval-agent', 'ours');
   await page.selectOption('#eval-limit', '25');

@@ -204,10 +204,26 @@ function setupControls() {
     const room = cat.rooms.find((r) => r.name === state.controls.room);
     const scenes = [...room.scenes.test, ...room.scenes.val, ...room.scenes.train];
     fillSelect($('scene'), scenes, scenes.map((s) => `${s} (${splitOf(room, s)})`), false);
-    fillSelect($('target'), room.targets, room.targets, false);
+    sceneChanged();
+  };
+  // The room's targets, then the classes in the scene that are never a training target.
+  const sceneChanged = () => {
+    const room = cat.rooms.find((r) => r.name === $('room').value);
+    const target = $('target');
+    const old = target.value;
+    fillSelect(target, room.targets, room.targets, false);
+    const zeroShot = JSON.parse(state.nav.zeroShotTargets($('scene').value));
+    if (zeroShot.length) {
+      const group = document.createElement('optgroup');
+      group.label = 'never a training target';
+      for (const c of zeroShot) group.append(new Option(`${c} (never a training target)`, c));
+      target.append(group);
+    }
+    if ([...target.options].some((o) => o.value === old)) target.value = old;
     readControls();
   };
   $('room').addEventListener('change', roomChanged);
+  $('scene').addEventListener('change', () => guard(sceneChanged));
   readControls();
   roomChanged();
   fillAgentSelects();
@@ -229,7 +245,8 @@ function setupControls() {
     const i = Number(state.controls.episodeIndex);
     $('episode-index').max = eps.length - 1;
     const e = eps[i];
-    $('episode-desc').textContent = e ? `${e.scene}: find ${e.target} (L = ${e.L})` : `choose 0–${eps.length - 1}`;
+    const never = state.controls.split === 'zeroshot' ? ', never a training target' : '';
+    $('episode-desc').textContent = e ? `${e.scene}: find ${e.target} (L = ${e.L}${never})` : `choose 0–${eps.length - 1}`;
   };
   $('split').addEventListener('change', describe);
   $('episode-index').addEventListener('input', describe);
@@ -636,7 +653,7 @@ async function main() {
   setStatus('Loading the shipped weights…');
   await loadWeights();
   state.catalog = JSON.parse(state.nav.catalog());
-  for (const split of ['test', 'val']) state.episodes[split] = JSON.parse(state.nav.episodes(split));
+  for (const split of ['test', 'val', 'zeroshot']) state.episodes[split] = JSON.parse(state.nav.episodes(split));
   state.panels = [makePanel($('panel-a')), makePanel($('panel-b'))];
   setupControls();
   const offered = state.policies.map((p) => p.name).join(', ') || 'no trained agents';

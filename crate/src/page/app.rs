@@ -6,7 +6,7 @@
 use crate::agents::{episode_seed, run_episode, OracleAgent, RandomAgent};
 use crate::artifacts::{load_encoder, load_policy, Manifest};
 use crate::catalog::{ObjectClass, RoomType};
-use crate::episodes::{fixed_set, Episode, EpisodeSet};
+use crate::episodes::{named_set, Episode, EpisodeSet};
 use crate::image::Image;
 use crate::live::{Driver, LiveRun, StepView};
 use crate::metrics::{Outcome, Report};
@@ -181,15 +181,37 @@ impl App {
             .clone()
     }
 
-    fn fixed(split: &str) -> Result<EpisodeSet, String> {
-        let split = Split::parse(split)?;
-        if split == Split::Train {
-            return Err("the fixed episodes are for val and test".into());
+    /// The world of `id` with the zero-shot classes' visibility tabled (it replaces a plain
+    /// one in the cache: it serves the room's targets identically).
+    fn zero_shot_world(&mut self, id: SceneId) -> Arc<World> {
+        let zero_shot = ObjectClass::zero_shot_targets();
+        match self.worlds.get(&id) {
+            Some(w) if zero_shot.iter().all(|&c| w.tables(c)) => w.clone(),
+            _ => {
+                let w = Arc::new(World::generate_zero_shot(id));
+                self.worlds.insert(id, w.clone());
+                w
+            }
         }
-        fixed_set(split)
     }
 
-    /// The fixed episodes of `split` (val or test).
+    /// The world an episode set's episodes need.
+    fn world_for(&mut self, set: &EpisodeSet, id: SceneId) -> Arc<World> {
+        if set.zero_shot {
+            self.zero_shot_world(id)
+        } else {
+            self.world(id)
+        }
+    }
+
+    fn fixed(split: &str) -> Result<EpisodeSet, String> {
+        if Split::parse(split) == Ok(Split::Train) {
+            return Err("the fixed episodes are for val, test and zeroshot".into());
+        }
+        named_set(split)
+    }
+
+    /// The fixed episodes of `split` (val, test or zeroshot).
     pub fn episodes(&self, split: &str) -> Result<Vec<EpisodeInfo>, String> {
         Ok(Self::fixed(split)?
             .episodes
@@ -203,6 +225,18 @@ impl App {
                 start: e.start,
                 optimal: e.optimal,
             })
+            .collect())
+    }
+
+    /// The zero-shot target classes present in `scene` (never a training target), in catalogue
+    /// order: what the page offers beside the room's targets.
+    pub fn zero_shot_targets(&mut self, scene: &str) -> Result<Vec<&'static str>, String> {
+        let id = SceneId::parse(scene)?;
+        let world = self.world(id);
+        Ok(ObjectClass::zero_shot_targets()
+            .into_iter()
+            .filter(|&c| world.scene.instances.iter().any(|i| i.class == c))
+            .map(|c| c.name())
             .collect())
     }
 
@@ -251,17 +285,17 @@ impl App {
         let episode = set.episodes.get(index).cloned().ok_or_else(|| {
             format!(
                 "episode {index} does not exist ({} has {} episodes, numbered from 0)",
-                set.split.name(),
+                set.name(),
                 set.episodes.len()
             )
         })?;
-        let world = self.world(episode.scene);
+        let world = self.world_for(&set, episode.scene);
         self.open(world, episode, agent, episode_seed(0, index))
     }
 
-    /// Starts an episode in any scene: `target` one of the room's targets; `start` a
-    /// navigable pose or `None` for a uniform random start; `seed` drives the start and the
-    /// agent's action stream.
+    /// Starts an episode in any scene: `target` one of the room's targets or a zero-shot class
+    /// present in the scene ([`App::zero_shot_targets`]); `start` a navigable pose or `None`
+    /// for a uniform random start; `seed` drives the start and the agent's action stream.
     pub fn start_custom(
         &mut self,
         agent: &str,
@@ -273,9 +307,13 @@ impl App {
         let id = SceneId::parse(scene)?;
         let class =
             ObjectClass::from_name(target).ok_or_else(|| format!("unknown target '{target}'"))?;
-        if !id.room.targets().contains(&class) {
+        let world = if id.room.targets().contains(&class) {
+            self.world(id)
+        } else if self.zero_shot_targets(scene)?.contains(&class.name()) {
+            self.zero_shot_world(id)
+        } else {
             return Err(format!(
-                "{} is not a target in {} rooms (targets: {})",
+                "{} is not a target in {} rooms ({}) nor a zero-shot class in {id} ({})",
                 class.name(),
                 id.room.name(),
                 id.room
@@ -283,10 +321,10 @@ impl App {
                     .iter()
                     .map(|c| c.name())
                     .collect::<Vec<_>>()
-                    .join(", ")
+                    .join(", "),
+                self.zero_shot_targets(scene)?.join(", ")
             ));
-        }
-        let world = self.world(id);
+        };
         let mut rng = Rng::derived(seed, &[0x11ae]);
         let start = match start {
             Some(p) => {
@@ -469,7 +507,7 @@ impl App {
         let mut worlds: HashMap<SceneId, Arc<World>> = HashMap::new();
         for e in episodes {
             if let std::collections::hash_map::Entry::Vacant(slot) = worlds.entry(e.scene) {
-                slot.insert(self.world(e.scene));
+                slot.insert(self.world_for(&set, e.scene));
             }
         }
         Ok(match agent {
@@ -541,9 +579,9 @@ impl App {
             return Err(format!("outcome {i} is not of episode {i} of {split}"));
         }
         let label = if n == set.episodes.len() {
-            set.split.name().to_string()
+            set.name().to_string()
         } else {
-            format!("{} (first {n})", set.split.name())
+            format!("{} (first {n})", set.name())
         };
         Ok(Report::new(agent, &label, outcomes))
     }
@@ -605,6 +643,50 @@ mod tests {
         let err = app.describe_policy(&text("encoder.json")).unwrap_err();
         assert!(err.contains("no model"), "{err}");
         assert!(app.describe_policy("{}").is_err());
+    }
+
+    #[test]
+    fn zero_shot_targets_are_offered_started_and_found() {
+        let mut app = App::new();
+        let offered = app.zero_shot_targets("bedroom:27").unwrap();
+        assert!(offered.contains(&"Bed"), "{offered:?}");
+        for name in &offered {
+            let class = ObjectClass::from_name(name).unwrap();
+            assert!(class.is_zero_shot_target() && !class.is_target(), "{name}");
+        }
+        // The oracle finds a zero-shot target on an optimal path.
+        let run = app
+            .start_custom("oracle", "bedroom:27", "Bed", None, 3)
+            .unwrap();
+        let mut view = app.view(run).unwrap();
+        while !view.done {
+            view = app.step(run, None).unwrap();
+        }
+        assert!(
+            view.success && view.spl == 1.0 && view.step == view.optimal,
+            "{view:?}"
+        );
+        // A training target of another room, or a class absent from the scene, is refused.
+        let err = app
+            .start_custom("oracle", "bedroom:27", "Toaster", None, 3)
+            .unwrap_err();
+        assert!(err.contains("not a target in bedroom rooms"), "{err}");
+        assert!(err.contains("nor a zero-shot class in bedroom:27"), "{err}");
+        let absent = ObjectClass::zero_shot_targets()
+            .into_iter()
+            .find(|c| !offered.contains(&c.name()))
+            .unwrap();
+        assert!(app
+            .start_custom("oracle", "bedroom:27", absent.name(), None, 3)
+            .is_err());
+        // The zero-shot set plays on the page as natively: the oracle succeeds on every one of
+        // its first episodes.
+        let report = app
+            .evaluate("oracle", "zeroshot", Some(12), |_, _| {})
+            .unwrap();
+        assert_eq!(report.split, "zeroshot (first 12)");
+        assert_eq!(report.overall.success, 100.0);
+        assert_eq!(app.episodes("zeroshot").unwrap().len(), 250);
     }
 
     #[test]

@@ -95,9 +95,18 @@ impl Navigator {
         self.app.catalog().to_string()
     }
 
-    /// JSON list of the fixed episodes of `split` (val or test).
+    /// JSON list of the fixed episodes of `split` (val, test or zeroshot).
     pub fn episodes(&self, split: &str) -> Result<String, JsError> {
         self.app.episodes(split).map(|v| json(&v)).map_err(js_err)
+    }
+
+    /// JSON list of the zero-shot target classes present in `scene` (never training targets).
+    #[wasm_bindgen(js_name = zeroShotTargets)]
+    pub fn zero_shot_targets(&mut self, scene: &str) -> Result<String, JsError> {
+        self.app
+            .zero_shot_targets(scene)
+            .map(|v| json(&v))
+            .map_err(js_err)
     }
 
     /// Starts fixed episode `index` of `split`; returns the run id.
