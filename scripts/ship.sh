@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Ships trained agents to the page: copies one frozen encoder and three policies into
 # web/weights/ (ours, ours-adaptive and the baseline), writes their int8 copies (eval quantise),
-# scores all six on the 1000 test episodes into docs/results/shipped/, and rewrites the fixtures
+# scores all six on the 1000 test episodes into docs/results/shipped/ and the three f32 ones on
+# the 250 zero-shot episodes into docs/results/zeroshot/shipped-*, and rewrites the fixtures
 # the page's Node test compares against (the first 50 episodes of ours' and ours-adaptive-int8's
 # native traces). A policy trained on another encoder than ENCODER is refused.
 #
@@ -61,4 +62,9 @@ for name in ours-adaptive ours baseline ours-adaptive-int8 ours-int8 baseline-in
   echo "$name: $(grep -m1 -i 'overall' "$reports/${name}_test.md")"
   case $name in ours|ours-adaptive-int8) head -50 "$trace" > "crate/tests/fixtures/${name}_test_trace50.jsonl" ;; esac
 done
-echo "shipped to $out; reports in $reports; fixtures in crate/tests/fixtures"
+for name in ours-adaptive ours baseline; do
+  "$eval_bin" --agent model --weights "$out/$name.json" --split zeroshot \
+    --json "docs/results/zeroshot/shipped-$name.json" > "docs/results/zeroshot/shipped-$name.md"
+  echo "$name, zero-shot: $(grep -m1 -i 'overall' "docs/results/zeroshot/shipped-$name.md")"
+done
+echo "shipped to $out; reports in $reports and docs/results/zeroshot; fixtures in crate/tests/fixtures"
