@@ -27,8 +27,8 @@ pub use page::web;
 #[cfg(feature = "learn")]
 pub use page::{app, live};
 pub use sim::{
-    agents, catalog, checksum, env, episodes, generate, metrics, observe, render, rng, rules,
-    scene, scene_graph, world,
+    agents, catalog, checksum, detect, env, episodes, generate, metrics, observe, render, rng,
+    rules, scene, scene_graph, world,
 };
 
 /// Worlds shared by tests: built once per process, in parallel.

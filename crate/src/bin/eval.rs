@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 use rayon::prelude::*;
 use spatial_nav::agents::{episode_seed, run_episode, Agent, OracleAgent, RandomAgent};
 use spatial_nav::cli::{build_worlds, build_worlds_with, progress_bar};
+use spatial_nav::detect::DetectorNoise;
 use spatial_nav::episodes::{
     generate_set, generate_zero_shot_set, named_set, scene_episodes, Episode, EpisodeSet,
     ZERO_SHOT_NAME,
@@ -59,6 +60,32 @@ enum Command {
     /// it, as NAME-int8.bpk and .json, listed in that folder's index.json. `eval --weights` and
     /// the page load them as the same f32 weights.
     Quantise(QuantiseArgs),
+    /// Measure the detector setting's degradation against perfect detections over a split's
+    /// scenes: detections kept by visible area, box IoU, confidence, and how often a visible
+    /// target is detected.
+    Detections(DetectionArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct DetectionArgs {
+    /// Split whose scenes are viewed: val or test.
+    #[arg(long, default_value = "test", value_parser = ["val", "test"])]
+    split: String,
+    /// View every N-th state of each scene.
+    #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u32).range(1..))]
+    stride: u32,
+    /// Visible area (fraction of the view) at which a detection is missed half the time (0: none).
+    #[arg(long, default_value_t = DetectorNoise::DEGRADED.miss_half_area)]
+    miss_half_area: f32,
+    /// Box edges move by up to this fraction of the box's side (0: exact boxes).
+    #[arg(long, default_value_t = DetectorNoise::DEGRADED.box_jitter)]
+    box_jitter: f32,
+    /// Visible area from which confidence is 1 (0: always 1).
+    #[arg(long, default_value_t = DetectorNoise::DEGRADED.full_confidence_area)]
+    full_confidence_area: f32,
+    /// Seed of the degradation's streams.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
 }
 
 #[derive(clap::Args, Debug)]
@@ -258,6 +285,7 @@ fn main() {
         Command::RenderScene(a) => render_scene(a),
         Command::WriteData(a) => write_data(a),
         Command::Quantise(a) => quantise(a),
+        Command::Detections(a) => detections(a),
     };
     if let Err(e) = outcome {
         eprintln!("error: {e}");
@@ -627,6 +655,91 @@ fn tables(args: TablesArgs) -> Result<(), String> {
 }
 
 /// `render-scene`: a scene's top-down map and a strip of its frames.
+/// `detections`: the degraded detector against the perfect one over every `stride`-th state of
+/// a split's scenes.
+fn detections(args: DetectionArgs) -> Result<(), String> {
+    use spatial_nav::detect::{iou, DetectionCache};
+    let noise = DetectorNoise {
+        miss_half_area: args.miss_half_area,
+        box_jitter: args.box_jitter,
+        full_confidence_area: args.full_confidence_area,
+    };
+    let mut degraded = DetectionCache::new(noise, args.seed)?;
+    let mut perfect = DetectionCache::new(DetectorNoise::PERFECT, args.seed)?;
+    let ids = SceneId::all_in(Split::parse(&args.split)?);
+    let worlds = build_worlds(&ids);
+    // Area buckets (fraction of the view): detections found perfectly, and kept when degraded.
+    const EDGES: [f32; 3] = [0.002, 0.01, 0.05];
+    let mut found = [0usize; 4];
+    let mut kept = [0usize; 4];
+    let (mut iou_sum, mut conf_sum, mut pairs) = (0.0f64, 0.0f64, 0usize);
+    let (mut target_views, mut target_detected, mut views) = (0usize, 0usize, 0usize);
+    let view_area = (spatial_nav::observe::OBS_SIZE * spatial_nav::observe::OBS_SIZE) as f32;
+    for id in &ids {
+        let w = &worlds[id];
+        for s in (0..w.state_count() as u32).step_by(args.stride as usize) {
+            let pose = w.pose(s);
+            views += 1;
+            let truth = perfect.get(&w.scene, pose).to_vec();
+            let got = degraded.get(&w.scene, pose).to_vec();
+            for p in &truth {
+                let area = p.pixels as f32 / view_area;
+                let bucket = EDGES.iter().filter(|&&e| area >= e).count();
+                found[bucket] += 1;
+                if let Some(d) = got.iter().find(|d| d.class == p.class) {
+                    kept[bucket] += 1;
+                    iou_sum += iou(d.bbox, p.bbox) as f64;
+                    conf_sum += d.confidence as f64;
+                    pairs += 1;
+                }
+            }
+            for &target in id.room.targets() {
+                if w.sees(s, target) {
+                    target_views += 1;
+                    target_detected += got.iter().any(|d| d.class == target) as usize;
+                }
+            }
+        }
+    }
+    let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
+    println!(
+        "### Detections on {} scenes of {} ({views} views, every {}th state)\n",
+        ids.len(),
+        args.split,
+        args.stride
+    );
+    println!(
+        "miss_half_area {}, box_jitter {}, full_confidence_area {}, seed {}\n",
+        noise.miss_half_area, noise.box_jitter, noise.full_confidence_area, args.seed
+    );
+    println!("| visible area (share of the view) | perfect detections | kept | kept % |");
+    println!("|---|---:|---:|---:|");
+    let labels = ["< 0.2%", "0.2–1%", "1–5%", "≥ 5%"];
+    for (k, label) in labels.iter().enumerate() {
+        println!(
+            "| {label} | {} | {} | {:.1} |",
+            found[k],
+            kept[k],
+            pct(kept[k], found[k])
+        );
+    }
+    let (all_found, all_kept) = (found.iter().sum::<usize>(), kept.iter().sum::<usize>());
+    println!(
+        "| all | {all_found} | {all_kept} | {:.1} |\n",
+        pct(all_kept, all_found)
+    );
+    println!(
+        "kept detections: mean box IoU with the perfect box {:.3}, mean confidence {:.3}",
+        iou_sum / pairs.max(1) as f64,
+        conf_sum / pairs.max(1) as f64
+    );
+    println!(
+        "views where a target is visible by SAVN's rule: {target_views}; its class detected in {target_detected} ({:.1}%)",
+        pct(target_detected, target_views)
+    );
+    Ok(())
+}
+
 fn render_scene(args: RenderArgs) -> Result<(), String> {
     let scene = &args.scene;
     let id = SceneId::parse(scene)?;
