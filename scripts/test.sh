@@ -207,7 +207,7 @@ expect_error "possible values: all, encoder, policy" cargo run --release --quiet
 expect_error "possible values: flex, ndarray" cargo run --release --quiet --bin train -- --backend gpu
 expect_error "pass --update rounds" cargo run --release --quiet --bin train -- --adapt
 expect_error "unknown meta-gradient 'second'" cargo run --release --quiet --bin train -- --meta second
-expect_error "detector box_jitter must be in [0, 1], not 2" cargo run --release --quiet --bin eval -- detections --box-jitter 2
+expect_error "detector box_jitter must be in .0, 1., not 2" cargo run --release --quiet --bin eval -- detections --box-jitter 2
 # A run folder that holds a checkpoint is not restarted over it, and a damaged checkpoint is
 # refused by name, not overwritten.
 run_dir="$smoke/rounds" expect_error "already holds a run's checkpoint" train --episodes 24
