@@ -654,18 +654,18 @@ fn tables(args: TablesArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// `render-scene`: a scene's top-down map and a strip of its frames.
 /// `detections`: the degraded detector against the perfect one over every `stride`-th state of
 /// a split's scenes.
 fn detections(args: DetectionArgs) -> Result<(), String> {
-    use spatial_nav::detect::{iou, DetectionCache};
+    use spatial_nav::detect::{detections_in, iou, pose_stream, render_instances};
     let noise = DetectorNoise {
         miss_half_area: args.miss_half_area,
         box_jitter: args.box_jitter,
         full_confidence_area: args.full_confidence_area,
     };
-    let mut degraded = DetectionCache::new(noise, args.seed)?;
-    let mut perfect = DetectionCache::new(DetectorNoise::PERFECT, args.seed)?;
+    noise.validate()?;
+    // Each view is rendered once and detected both ways, from the stream a run's cache would use.
+    let mut frame = spatial_nav::render::Frame::default();
     let ids = SceneId::all_in(Split::parse(&args.split)?);
     let worlds = build_worlds(&ids);
     // Area buckets (fraction of the view): detections found perfectly, and kept when degraded.
@@ -680,8 +680,10 @@ fn detections(args: DetectionArgs) -> Result<(), String> {
         for s in (0..w.state_count() as u32).step_by(args.stride as usize) {
             let pose = w.pose(s);
             views += 1;
-            let truth = perfect.get(&w.scene, pose).to_vec();
-            let got = degraded.get(&w.scene, pose).to_vec();
+            render_instances(&w.scene, pose, &mut frame);
+            let stream = pose_stream(args.seed, *id, pose);
+            let truth = detections_in(&w.scene, &frame, &DetectorNoise::PERFECT, stream);
+            let got = detections_in(&w.scene, &frame, &noise, stream);
             for p in &truth {
                 let area = p.pixels as f32 / view_area;
                 let bucket = EDGES.iter().filter(|&&e| area >= e).count();
@@ -740,6 +742,7 @@ fn detections(args: DetectionArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// `render-scene`: a scene's top-down map and a strip of its frames.
 fn render_scene(args: RenderArgs) -> Result<(), String> {
     let scene = &args.scene;
     let id = SceneId::parse(scene)?;
@@ -787,27 +790,28 @@ fn write_data(args: WriteDataArgs) -> Result<(), String> {
         graph.nodes.len(),
         graph.edges.len()
     );
-    for split in [Split::Val, Split::Test] {
-        let list: Vec<Arc<World>> = SceneId::all_in(split)
-            .iter()
-            .map(|id| worlds[id].clone())
-            .collect();
-        let set = generate_set(split, &list);
-        let path = dir.join(format!("episodes_{}.json", split.name()));
-        std::fs::write(&path, set.to_json())
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        println!("wrote {} ({} episodes)", path.display(), set.episodes.len());
-    }
     let test_ids = SceneId::all_in(Split::Test);
     let zero_shot_worlds = build_worlds_with(&test_ids, World::generate_zero_shot);
     let test: Vec<Arc<World>> = test_ids
         .iter()
         .map(|id| zero_shot_worlds[id].clone())
         .collect();
-    let set = generate_zero_shot_set(&test);
-    let path = dir.join(format!("episodes_{ZERO_SHOT_NAME}.json"));
-    std::fs::write(&path, set.to_json())
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-    println!("wrote {} ({} episodes)", path.display(), set.episodes.len());
+    let mut sets: Vec<EpisodeSet> = [Split::Val, Split::Test]
+        .into_iter()
+        .map(|split| {
+            let list: Vec<Arc<World>> = SceneId::all_in(split)
+                .iter()
+                .map(|id| worlds[id].clone())
+                .collect();
+            generate_set(split, &list)
+        })
+        .collect();
+    sets.push(generate_zero_shot_set(&test));
+    for set in sets {
+        let path = dir.join(format!("episodes_{}.json", set.name()));
+        std::fs::write(&path, set.to_json())
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        println!("wrote {} ({} episodes)", path.display(), set.episodes.len());
+    }
     Ok(())
 }

@@ -211,6 +211,25 @@ pub fn appearance_under_box(cells: &[f32], channels: usize, bbox: [f32; 4]) -> V
     out
 }
 
+/// Renders the instance buffer a pose's detections are taken from (the observation's size).
+pub fn render_instances(scene: &Scene, pose: Pose, frame: &mut Frame) {
+    render(scene, &pose.camera(), OBS_SIZE, Channels::Instances, frame);
+}
+
+/// The seed of a pose's degradation stream under a run's `seed`: the same pose always draws
+/// the same misses and jitter.
+pub fn pose_stream(seed: u64, scene: SceneId, pose: Pose) -> u64 {
+    let labels = [
+        scene.room.index() as u64,
+        scene.index as u64,
+        pose.col as u64,
+        pose.row as u64,
+        pose.heading as u64,
+        pose.horizon as u64,
+    ];
+    Rng::derived(seed, &labels).next_u64()
+}
+
 /// Every pose's detections, computed on first use: keyed by scene and pose, under one noise
 /// setting and seed (a pose's detections never change within a run, as a cached feature does
 /// not).
@@ -236,20 +255,8 @@ impl DetectionCache {
     pub fn get(&mut self, scene: &Scene, pose: Pose) -> &[Detection] {
         let (noise, seed, frame) = (&self.noise, self.seed, &mut self.frame);
         self.by_pose.entry((scene.id, pose)).or_insert_with(|| {
-            render(scene, &pose.camera(), OBS_SIZE, Channels::Instances, frame);
-            let key = Rng::derived(
-                seed,
-                &[
-                    scene.id.room.index() as u64,
-                    scene.id.index as u64,
-                    pose.col as u64,
-                    pose.row as u64,
-                    pose.heading as u64,
-                    pose.horizon as u64,
-                ],
-            )
-            .next_u64();
-            detections_in(scene, frame, noise, key)
+            render_instances(scene, pose, frame);
+            detections_in(scene, frame, noise, pose_stream(seed, scene.id, pose))
         })
     }
 
@@ -288,13 +295,7 @@ mod tests {
         let mut frame = Frame::default();
         let mut seen = 0;
         for &pose in &poses {
-            render(
-                scene,
-                &pose.camera(),
-                OBS_SIZE,
-                Channels::Instances,
-                &mut frame,
-            );
+            render_instances(scene, pose, &mut frame);
             let found = detections_in(scene, &frame, &DetectorNoise::PERFECT, 1);
             for d in &found {
                 assert_eq!(d.confidence, 1.0);
@@ -350,13 +351,7 @@ mod tests {
         let (mut small, mut small_missed, mut large, mut large_missed) = (0, 0, 0, 0);
         let mut ious = Vec::new();
         for (k, &pose) in poses.iter().enumerate() {
-            render(
-                scene,
-                &pose.camera(),
-                OBS_SIZE,
-                Channels::Instances,
-                &mut frame,
-            );
+            render_instances(scene, pose, &mut frame);
             let perfect = detections_in(scene, &frame, &DetectorNoise::PERFECT, k as u64);
             let degraded = detections_in(scene, &frame, &noise, k as u64);
             // The same seed gives the same detections.

@@ -42,6 +42,11 @@ pub struct World {
     extra_ids: Vec<u16>,
 }
 
+/// State `s`'s row of a visibility table (CSR: `start[s]..start[s + 1]` into `ids`).
+fn csr_row<'a>(start: &[u32], ids: &'a [u16], s: StateId) -> &'a [u16] {
+    &ids[start[s as usize] as usize..start[s as usize + 1] as usize]
+}
+
 impl World {
     /// The scene `id` of the current generator version: the first attempt whose layout fits and
     /// whose every target class is visible from some reachable state.
@@ -196,7 +201,7 @@ impl World {
 
     /// Target instances visible from a state.
     pub fn visible(&self, s: StateId) -> &[u16] {
-        &self.vis_ids[self.vis_start[s as usize] as usize..self.vis_start[s as usize + 1] as usize]
+        csr_row(&self.vis_start, &self.vis_ids, s)
     }
 
     /// Whether an instance of `class` is visible from a state (false for a class whose
@@ -204,11 +209,9 @@ impl World {
     pub fn sees(&self, s: StateId, class: ObjectClass) -> bool {
         let is_class = |&id: &u16| self.scene.instance(id).is_some_and(|i| i.class == class);
         if self.extra_classes.contains(&class) {
-            let (a, b) = (
-                self.extra_start[s as usize],
-                self.extra_start[s as usize + 1],
-            );
-            self.extra_ids[a as usize..b as usize].iter().any(is_class)
+            csr_row(&self.extra_start, &self.extra_ids, s)
+                .iter()
+                .any(is_class)
         } else {
             self.visible(s).iter().any(is_class)
         }
