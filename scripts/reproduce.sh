@@ -178,8 +178,11 @@ esac
 "$eval_bin" --tables "$ROOT" --curves "$ROOT/validation_curves.svg" | tee "$ROOT/tables.md"
 
 # The small files of every finished run, in the same layout (so `eval --tables` reads them
-# too), for docs/RESULTS.md: reports, manifests, progress, logs and curves. Weights stay in runs/.
+# too), for docs/RESULTS.md: reports, manifests, progress, logs and curves. The weights stay in
+# runs/, except those of the systems in PUBLISH_WEIGHTS (the page's agents, ~30 MB each), which
+# are published too so that a later session can ship them (runs/ does not outlive a checkout).
 PUBLISH=${PUBLISH:-docs/results/reproduce}
+PUBLISH_WEIGHTS=${PUBLISH_WEIGHTS:-"ours baseline ours-adaptive"}
 mkdir -p "$PUBLISH"
 cp "$ROOT/random.json" "$ROOT/oracle.json" "$ROOT/tables.md" "$ROOT/validation_curves.svg" "$PUBLISH/"
 for dir in "$ROOT"/*/; do
@@ -190,6 +193,12 @@ for dir in "$ROOT"/*/; do
   for f in "$dir"/weights/*.json; do
     case $(basename "$f") in encoder.json) ;; *) cp "$f" "$PUBLISH/$name/weights/" ;; esac
   done
+  case " $PUBLISH_WEIGHTS " in
+    *" ${name%-s*} "*)
+      for f in "$dir"/weights/*.bpk; do
+        case $(basename "$f") in encoder.bpk) ;; *) cmp -s "$f" "$PUBLISH/$name/weights/$(basename "$f")" || cp "$f" "$PUBLISH/$name/weights/" ;; esac
+      done ;;
+  esac
   for f in checkpoint/progress.json progress.json log.jsonl curve.svg; do
     if [ -e "$dir/run/$f" ]; then cp "$dir/run/$f" "$PUBLISH/$name/run/"; fi
   done

@@ -56,6 +56,23 @@ pub(crate) mod testutil {
         (manifest, shipped_file(&format!("{name}.bpk")))
     }
 
+    /// A committed artifact outside web/weights: `<folder>/<name>.json` and `<name>.bpk`, with
+    /// `folder` relative to the repository root.
+    #[cfg(feature = "learn")]
+    pub fn committed(folder: &str, name: &str) -> (crate::artifacts::Manifest, Vec<u8>) {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join(folder);
+        let read = |file: String| {
+            let path = dir.join(file);
+            std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        };
+        let json = read(format!("{name}.json"));
+        let manifest = crate::artifacts::Manifest::from_json(std::str::from_utf8(&json).unwrap())
+            .unwrap_or_else(|e| panic!("{folder}/{name}.json: {e}"));
+        (manifest, read(format!("{name}.bpk")))
+    }
+
     pub fn worlds(split: Split) -> &'static [Arc<World>] {
         static SETS: [OnceLock<Vec<Arc<World>>>; 3] =
             [OnceLock::new(), OnceLock::new(), OnceLock::new()];

@@ -133,15 +133,21 @@ fn amsgrad_round_ms(d_in: usize, d_out: usize, rows: usize, dense: bool) -> f64 
 
 /// W_ih's round of 12 steps at a non-adaptive episode's rows per step and an adaptive one's.
 fn optimizer_figures(kind: ModelKind) -> Vec<(String, f64)> {
-    [(24, false), (24, true), (120, false), (120, true)]
-        .map(|(rows, dense)| {
-            let form = if dense { "dense" } else { "factored" };
-            (
-                format!("amsgrad_round_ms_{rows}_rows_{form}"),
-                amsgrad_round_ms(kind.lstm_input(), 2048, rows, dense),
-            )
-        })
-        .into()
+    [
+        (6, false),
+        (24, false),
+        (24, true),
+        (120, false),
+        (120, true),
+    ]
+    .map(|(rows, dense)| {
+        let form = if dense { "dense" } else { "factored" };
+        (
+            format!("amsgrad_round_ms_{rows}_rows_{form}"),
+            amsgrad_round_ms(kind.lstm_input(), 2048, rows, dense),
+        )
+    })
+    .into()
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

@@ -849,7 +849,12 @@ mod tests {
         let words = WordVectors::builtin();
         let mut policy = Policy::new(ours_config(&words), 1, &ad);
         let mut optim = Amsgrad::savn();
-        let mut cache = FeatureCache::new(shipped_encoder(&device), device.clone());
+        // Pinned to a committed encoder (the one shipped from 2026-12-16), not to whichever is
+        // shipped: the margin below was calibrated on its features, and a new encoder changes
+        // how fast 100 rounds at this rate learn (on the batch-normalised v4 they reached 27).
+        let (m, bytes) = crate::testutil::committed("docs/results/runs/encoder-v3", "encoder-v3");
+        let encoder = load_encoder(&m, &bytes, &device).unwrap();
+        let mut cache = FeatureCache::new(encoder, device.clone());
         let mut sampler =
             TrainingSampler::cycling(tasks.iter().map(|e| (world.clone(), e.clone())).collect());
         let mut rng = Rng::new(3);

@@ -147,6 +147,18 @@ struct Record {
     episodes: Vec<usize>,
 }
 
+/// An attended LSTM input whose gradient toward its cells is left until after backward
+/// ([`InputTape::lstm_gates_attended`]).
+struct AttendedInput {
+    /// The record of the gates it feeds, and of the linear map that made its cells `s`.
+    gates: usize,
+    cells: usize,
+    w_ih: ParamId,
+    /// The attention p [B, 49] and `scale · 1[s > 0]` [B, 49, d], both untracked.
+    p: Tensor<2>,
+    active: Tensor<3>,
+}
+
 /// The tape of one rollout (see the module doc).
 #[derive(Default)]
 pub struct InputTape {
@@ -154,7 +166,10 @@ pub struct InputTape {
     rows: Vec<usize>,
     /// Untracked weight copies made once per rollout (for the LSTM: contiguous Wᵀ).
     untracked: HashMap<ParamId, Tensor<2>>,
+    /// W_ih as 49 untracked blocks [49, d, 4·512], for the attended input's per-cell products.
+    cell_blocks: HashMap<ParamId, Tensor<3>>,
     records: Vec<Record>,
+    attended: Vec<AttendedInput>,
 }
 
 /// A parameter's gradient from the tape: a matrix (weights) or a vector (biases).
@@ -269,14 +284,8 @@ impl InputTape {
         h: Tensor<2>,
     ) -> Tensor<2> {
         let [b, _] = x.dims();
-        let transposed = |tape: &mut InputTape, w: &Param<Tensor<2>>| {
-            tape.untracked
-                .entry(w.id)
-                .or_insert_with(|| contiguous_transpose(w.val()))
-                .clone()
-        };
-        let w_ih_t = transposed(self, w_ih);
-        let w_hh_t = transposed(self, w_hh);
+        let w_ih_t = self.transposed(w_ih);
+        let w_hh_t = self.transposed(w_hh);
         let gates_out = w_ih_t.dims()[0];
         let probe = Tensor::<2>::zeros([b, gates_out], &x.device()).require_grad();
         let y = x.clone().matmul(w_ih_t.transpose())
@@ -292,13 +301,135 @@ impl InputTape {
         y
     }
 
+    /// The index the next record will have: a map's record, read right after the map, names
+    /// it for [`InputTape::lstm_gates_attended`].
+    pub fn next_record(&self) -> usize {
+        self.records.len()
+    }
+
+    /// The LSTM's gates for the attended input x = `scale` · p ⊙ ReLU(s) (eq. 2, flattened
+    /// cell-major), equal to [`InputTape::lstm_gates`] on that x, with `s` [B, 49, d] the output
+    /// of the taped map recorded as `cells_record`.
+    ///
+    /// Why: x·W_ih = Σ_c p_c·u_c with u_c = scale·ReLU(s_c)·W_ih,c (W_ih's 49 row blocks), and
+    /// s hangs off the observation, not the recurrence. So backward needs from W_ih only
+    /// dp_c = dG·u_c, read from the step's u (B × 49 × 2048 values, in cache), while s's share
+    /// of the gradient, scale · 1[s > 0] ⊙ p ⊙ (dG·W_ihᵀ), waits until after backward and is one
+    /// product over all the rollout's rows. Each lockstep step then streams W_ih once (the
+    /// forward's u) instead of twice (x·W_ih forward, dG·W_ihᵀ backward).
+    #[allow(clippy::too_many_arguments)]
+    pub fn lstm_gates_attended(
+        &mut self,
+        w_ih: &Param<Tensor<2>>,
+        w_hh: &Param<Tensor<2>>,
+        bias: &Param<Tensor<1>>,
+        p: Tensor<2>,
+        s: Tensor<3>,
+        scale: f32,
+        cells_record: usize,
+        h: Tensor<2>,
+    ) -> Tensor<2> {
+        let [b, n, d] = s.dims();
+        let w_hh_t = self.transposed(w_hh);
+        // The transposed copy serves the deferred product dG·W_ihᵀ after backward.
+        let gates_out = self.transposed(w_ih).dims()[0];
+        let blocks = self
+            .cell_blocks
+            .entry(w_ih.id)
+            .or_insert_with(|| w_ih.val().inner().reshape([n, d, gates_out]))
+            .clone();
+        let s_value = s.inner();
+        let active = s_value.clone().greater_elem(0.0).float() * scale;
+        let r = s_value * active.clone();
+        // u [B, 49, 2048]: each cell's input through its own block of W_ih.
+        let u = r.clone().swap_dims(0, 1).matmul(blocks).swap_dims(0, 1);
+        let p_value = p.clone().inner();
+        let x = (r * p_value.clone().unsqueeze_dim(2)).reshape([b, n * d]);
+        let probe = Tensor::<2>::zeros([b, gates_out], &h.device()).require_grad();
+        let y = p.unsqueeze_dim::<3>(1).matmul(u).reshape([b, gates_out])
+            + h.clone().matmul(w_hh_t.transpose())
+            + bias.val().inner().unsqueeze_dim(0)
+            + probe.clone();
+        self.records.push(Record {
+            probe,
+            inputs: vec![(w_ih.id, x), (w_hh.id, h.detach().inner())],
+            bias: Some(bias.id),
+            episodes: self.row_episodes(b, b),
+        });
+        self.attended.push(AttendedInput {
+            gates: self.records.len() - 1,
+            cells: cells_record,
+            w_ih: w_ih.id,
+            p: p_value,
+            active,
+        });
+        y
+    }
+
+    fn transposed(&mut self, w: &Param<Tensor<2>>) -> Tensor<2> {
+        self.untracked
+            .entry(w.id)
+            .or_insert_with(|| contiguous_transpose(w.val()))
+            .clone()
+    }
+
+    /// Adds each attended input's deferred gradient toward its cells (see
+    /// [`InputTape::lstm_gates_attended`]) to the probe gradient of the map that made them: one
+    /// product dG·W_ihᵀ over all the rows of each W_ih.
+    fn add_attended_gradients(&self, probe_grads: &mut [Option<Tensor<2>>]) {
+        let mut weights: Vec<ParamId> = Vec::new();
+        for a in &self.attended {
+            if !weights.contains(&a.w_ih) {
+                weights.push(a.w_ih);
+            }
+        }
+        for w in weights {
+            let inputs: Vec<&AttendedInput> = self
+                .attended
+                .iter()
+                .filter(|a| a.w_ih == w && probe_grads[a.gates].is_some())
+                .collect();
+            if inputs.is_empty() {
+                continue;
+            }
+            let dg = Tensor::cat(
+                inputs
+                    .iter()
+                    .map(|a| probe_grads[a.gates].clone().expect("filtered"))
+                    .collect(),
+                0,
+            );
+            let dx = dg.matmul(self.untracked[&w].clone());
+            let mut row = 0;
+            for a in inputs {
+                let [b, n, d] = a.active.dims();
+                let ds = (dx.clone().narrow(0, row, b).reshape([b, n, d])
+                    * a.p.clone().unsqueeze_dim(2)
+                    * a.active.clone())
+                .reshape([b * n, d]);
+                row += b;
+                let g = &mut probe_grads[a.cells];
+                *g = Some(match g.take() {
+                    Some(g) => g + ds,
+                    None => ds,
+                });
+            }
+        }
+    }
+
     /// Takes each probe's gradient out of `grads` and groups the rows by parameter, in the
     /// order the parameters were first used.
     fn rows_by_parameter(self, grads: &mut burn::tensor::Gradients) -> Vec<Rows> {
+        let mut probe_grads: Vec<Option<Tensor<2>>> = self
+            .records
+            .iter()
+            .map(|rec| rec.probe.grad_remove(grads))
+            .collect();
+        self.add_attended_gradients(&mut probe_grads);
         let mut order: Vec<Rows> = Vec::new();
         let mut index: HashMap<ParamId, usize> = HashMap::new();
-        for rec in self.records {
-            let Some(g) = rec.probe.grad_remove(grads) else {
+        for (rec, g) in self.records.into_iter().zip(probe_grads) {
+            let Some(g) = g else {
                 continue;
             };
             let mut push = |id: ParamId, is_bias: bool, x: Option<Tensor<2>>| {

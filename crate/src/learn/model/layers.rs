@@ -1,8 +1,9 @@
 //! The policies' building blocks: the linear map with SAVN's initialisations and the LSTM cell
 //! (the recurrent core, SPEC §4).
 
-use super::LinearPath;
+use super::attention::ATTENDED_SCALE;
 use super::HIDDEN;
+use super::{LinearPath, LstmInput};
 use crate::rng::Rng;
 use burn::module::Param;
 use burn::prelude::*;
@@ -169,20 +170,43 @@ impl LstmCell {
     /// with adapted parameters, each row adds its own x·ΔW_ih + h·ΔW_hh + Δb.
     pub fn forward(
         &self,
-        x: Tensor<2>,
+        x: LstmInput,
         h: Tensor<2>,
         c: Tensor<2>,
         path: &mut LinearPath,
     ) -> (Tensor<2>, Tensor<2>) {
-        let gates = match path.tape.as_deref_mut() {
-            None => {
-                x.clone().matmul(self.w_ih.val())
+        let gates = match (x, path.tape.as_deref_mut()) {
+            (LstmInput::Flat(x), None) => {
+                let gates = x.clone().matmul(self.w_ih.val())
+                    + h.clone().matmul(self.w_hh.val())
+                    + self.bias.val().unsqueeze_dim(0);
+                path.adapted(gates, &self.w_ih, Some(&self.bias), x)
+            }
+            (LstmInput::Flat(x), Some(tape)) => {
+                let gates =
+                    tape.lstm_gates(&self.w_ih, &self.w_hh, &self.bias, x.clone(), h.clone());
+                path.adapted(gates, &self.w_ih, Some(&self.bias), x)
+            }
+            (LstmInput::Attended { p, s, cells_record }, Some(tape)) => {
+                assert!(path.deltas.is_none(), "an attended input is never adapted");
+                tape.lstm_gates_attended(
+                    &self.w_ih,
+                    &self.w_hh,
+                    &self.bias,
+                    p,
+                    s,
+                    ATTENDED_SCALE,
+                    cells_record,
+                    h.clone(),
+                )
+            }
+            (LstmInput::Attended { p, s, .. }, None) => {
+                let x = super::attention::attended_embedding(p, s);
+                x.matmul(self.w_ih.val())
                     + h.clone().matmul(self.w_hh.val())
                     + self.bias.val().unsqueeze_dim(0)
             }
-            Some(tape) => tape.lstm_gates(&self.w_ih, &self.w_hh, &self.bias, x.clone(), h.clone()),
         };
-        let gates = path.adapted(gates, &self.w_ih, Some(&self.bias), x);
         let gates = path.adapted(gates, &self.w_hh, None, h);
         let mut parts = gates.chunk(4, 1).into_iter();
         let (i, f, g, o) = (

@@ -53,6 +53,19 @@ pub struct Policy {
     pub config: ModelConfig,
 }
 
+/// The LSTM's input: a vector per row, or ours' attended embedding (eq. 2) kept as its attention
+/// and cells for the tape ([`InputTape::lstm_gates_attended`]).
+#[allow(clippy::large_enum_variant)] // made and consumed once per step, never stored
+pub enum LstmInput {
+    Flat(Tensor<2>),
+    Attended {
+        p: Tensor<2>,
+        s: Tensor<3>,
+        /// The tape's record of the map that made `s`.
+        cells_record: usize,
+    },
+}
+
 /// Recurrent state carried between steps.
 #[derive(Clone, Debug)]
 pub struct Recurrent {
@@ -333,10 +346,11 @@ impl Policy {
         state: &Recurrent,
         mut dropout_rng: Dropout,
         tape: &mut LinearPath,
-    ) -> (Tensor<2>, AttentionMaps) {
+    ) -> (LstmInput, AttentionMaps) {
         let [b, _, _] = features.dims();
         let device = features.device();
         let (x, maps) = if let Some(att) = &self.attention {
+            let cells_record = tape.tape.as_deref().map(InputTape::next_record);
             let s = att.w_v.forward_taped(features, tape);
             let s_hat = dropout(l2_normalise(s.clone()), &mut dropout_rng);
             let mut potential = |w: &Option<Dense>, q: Tensor<2>| {
@@ -359,16 +373,24 @@ impl Policy {
             };
             let (p_g, p_a, p_m) = (unit(phi_g), unit(phi_a), unit(phi_m));
             let x = if self.config.kind == ModelKind::Concat {
-                Tensor::cat(
+                LstmInput::Flat(Tensor::cat(
                     vec![
                         attended_embedding(p_g.clone(), s.clone()),
                         attended_embedding(p_a.clone(), s.clone()),
                         attended_embedding(p_m.clone(), s),
                     ],
                     1,
-                )
+                ))
             } else {
-                attended_embedding(p.clone(), s)
+                match cells_record {
+                    // Training without adapted rows: the tape keeps x factored by cell.
+                    Some(cells_record) if tape.deltas.is_none() => LstmInput::Attended {
+                        p: p.clone(),
+                        s,
+                        cells_record,
+                    },
+                    _ => LstmInput::Flat(attended_embedding(p.clone(), s)),
+                }
             };
             (
                 x,
@@ -398,10 +420,10 @@ impl Policy {
                 &mut dropout_rng,
             )
             .reshape([b, CELLS * 64]);
-            let x = match &self.scene_prior {
+            let x = LstmInput::Flat(match &self.scene_prior {
                 Some(graph) => Tensor::cat(vec![x, graph.embed(graph_features, tape)], 1),
                 None => x,
-            };
+            });
             let uniform = Tensor::ones([b, CELLS], &device) / CELLS as f32;
             (
                 x,
@@ -415,7 +437,8 @@ impl Policy {
             )
         } else {
             let mha = self.mha.as_ref().expect("one embedding per policy");
-            self.mha_embed(mha, features, words, state, dropout_rng, tape)
+            let (x, maps) = self.mha_embed(mha, features, words, state, dropout_rng, tape);
+            (LstmInput::Flat(x), maps)
         };
         (x, maps)
     }
