@@ -510,20 +510,15 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
     if args.agent != "model" {
         make_agent(&args.agent)?;
     }
-    let zero_shot_split = args.split == ZERO_SHOT_NAME;
-    if zero_shot_split && args.sample.is_some() {
-        return Err("--sample draws training-target episodes; --split zeroshot is a fixed set (leave out --sample)".into());
-    }
-    let split = if zero_shot_split {
-        Split::Test
-    } else {
-        Split::parse(&args.split)?
-    };
     let set: EpisodeSet = if let Some(path) = &args.episodes {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
         EpisodeSet::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?
     } else if let Some(n) = args.sample {
+        if args.split == ZERO_SHOT_NAME {
+            return Err("--sample draws training-target episodes; --split zeroshot is a fixed set (leave out --sample)".into());
+        }
+        let split = Split::parse(&args.split)?;
         let ids = SceneId::all_in(split);
         let worlds = build_worlds(&ids);
         let mut rng = Rng::derived(args.seed, &[0x5a3]);
@@ -595,7 +590,7 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
     let outcomes: Vec<Outcome> = results.iter().map(|(o, _)| o.clone()).collect();
     let label = match (&args.episodes, args.sample) {
         (Some(p), _) => p.display().to_string(),
-        (None, Some(n)) => format!("{} (sample of {n}, seed {})", split.name(), args.seed),
+        (None, Some(n)) => format!("{} (sample of {n}, seed {})", set.split.name(), args.seed),
         _ => set.name().to_string(),
     };
     let report = Report::new(&agent_name, &label, &outcomes);

@@ -309,21 +309,23 @@ impl App {
             ObjectClass::from_name(target).ok_or_else(|| format!("unknown target '{target}'"))?;
         let world = if id.room.targets().contains(&class) {
             self.world(id)
-        } else if self.zero_shot_targets(scene)?.contains(&class.name()) {
-            self.zero_shot_world(id)
         } else {
-            return Err(format!(
-                "{} is not a target in {} rooms ({}) nor a zero-shot class in {id} ({})",
-                class.name(),
-                id.room.name(),
-                id.room
-                    .targets()
-                    .iter()
-                    .map(|c| c.name())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                self.zero_shot_targets(scene)?.join(", ")
-            ));
+            let zero_shot = self.zero_shot_targets(scene)?;
+            if !zero_shot.contains(&class.name()) {
+                return Err(format!(
+                    "{} is not a target in {} rooms ({}) nor a zero-shot class in {id} ({})",
+                    class.name(),
+                    id.room.name(),
+                    id.room
+                        .targets()
+                        .iter()
+                        .map(|c| c.name())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    zero_shot.join(", ")
+                ));
+            }
+            self.zero_shot_world(id)
         };
         let mut rng = Rng::derived(seed, &[0x11ae]);
         let start = match start {
