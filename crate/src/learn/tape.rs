@@ -154,6 +154,8 @@ struct AttendedInput {
     gates: usize,
     cells: usize,
     w_ih: ParamId,
+    /// W_ihᵀ [4·512, 49·d], untracked and contiguous (shared by every step of the rollout).
+    w_ih_t: Tensor<2>,
     /// The attention p [B, 49] and `scale · 1[s > 0]` [B, 49, d], both untracked.
     p: Tensor<2>,
     active: Tensor<3>,
@@ -332,7 +334,8 @@ impl InputTape {
         let [b, n, d] = s.dims();
         let w_hh_t = self.transposed(w_hh);
         // The transposed copy serves the deferred product dG·W_ihᵀ after backward.
-        let gates_out = self.transposed(w_ih).dims()[0];
+        let w_ih_t = self.transposed(w_ih);
+        let gates_out = w_ih_t.dims()[0];
         let blocks = self
             .cell_blocks
             .entry(w_ih.id)
@@ -345,7 +348,8 @@ impl InputTape {
         let u = r.clone().swap_dims(0, 1).matmul(blocks).swap_dims(0, 1);
         let p_value = p.clone().inner();
         let x = (r * p_value.clone().unsqueeze_dim(2)).reshape([b, n * d]);
-        let probe = Tensor::<2>::zeros([b, gates_out], &h.device()).require_grad();
+        // On p's device, the tracked one (the flat form's x is always tracked there too).
+        let probe = Tensor::<2>::zeros([b, gates_out], &p.device()).require_grad();
         let y = p.unsqueeze_dim::<3>(1).matmul(u).reshape([b, gates_out])
             + h.clone().matmul(w_hh_t.transpose())
             + bias.val().inner().unsqueeze_dim(0)
@@ -360,6 +364,7 @@ impl InputTape {
             gates: self.records.len() - 1,
             cells: cells_record,
             w_ih: w_ih.id,
+            w_ih_t,
             p: p_value,
             active,
         });
@@ -399,7 +404,7 @@ impl InputTape {
                     .collect(),
                 0,
             );
-            let dx = dg.matmul(self.untracked[&w].clone());
+            let dx = dg.matmul(inputs[0].w_ih_t.clone());
             let mut row = 0;
             for a in inputs {
                 let [b, n, d] = a.active.dims();

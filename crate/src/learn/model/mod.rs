@@ -1007,6 +1007,66 @@ mod tests {
         }
     }
 
+    /// The tape equals plain autodiff when episodes finish and leave the batch (rows 0 and 2
+    /// go on after two steps, in the rollout's way: `set_rows` and `Recurrent::rows`), for
+    /// every kind whose LSTM input the tape keeps factored by cell, and for the baseline.
+    #[test]
+    fn taped_gradients_equal_plain_autodiff_as_the_batch_shrinks() {
+        let d = device().autodiff();
+        let loss = |p: &Policy, mut tape: Option<&mut InputTape>| {
+            let mut rng = Rng::new(7);
+            let mut st = Recurrent::zeros(3, &d);
+            let mut total: Option<Tensor<1>> = None;
+            for t in 0..4u64 {
+                let live: Vec<usize> = if t < 2 { vec![0, 1, 2] } else { vec![0, 2] };
+                if t == 2 {
+                    st = st.rows(&[0, 2]);
+                }
+                if let Some(tape) = tape.as_deref_mut() {
+                    tape.set_rows(&live);
+                }
+                let b = live.len();
+                let out = p.step_taped(
+                    random([b, CELLS, DV], 60 + t, &d),
+                    random2([b, DW], 70, &d),
+                    &st,
+                    Some(&mut rng),
+                    tape.as_deref_mut(),
+                );
+                let term = (out.logits.clone().narrow(1, t as usize, 1) * 3.0
+                    + out.value.clone().powf_scalar(2.0))
+                .sum();
+                total = Some(match total {
+                    Some(l) => l + term,
+                    None => term,
+                });
+                st = out.state;
+            }
+            total.unwrap()
+        };
+        for kind in [
+            ModelKind::Ours,
+            ModelKind::NoTarget,
+            ModelKind::NoMemory,
+            ModelKind::Baseline,
+        ] {
+            let p = policy(kind, &d);
+            let plain = plain_gradients(&p, loss(&p, None));
+            let mut tape = InputTape::default();
+            let mut raw = loss(&p, Some(&mut tape)).backward();
+            let taped: HashMap<ParamId, Vec<f32>> = tape
+                .gradients(&mut raw)
+                .into_iter()
+                .map(TapedGradient::into_values)
+                .collect();
+            assert_eq!(plain.len(), taped.len(), "{}", kind.name());
+            for (id, a) in &plain {
+                let diff = relative_difference(a, &taped[id]);
+                assert!(diff < 1e-4, "{}: {id:?} differs by {diff}", kind.name());
+            }
+        }
+    }
+
     /// The tape's per-episode gradients equal each episode's own loss differentiated alone.
     #[test]
     fn per_episode_gradients_equal_each_episodes_own_autodiff() {
