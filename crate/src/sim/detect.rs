@@ -211,6 +211,47 @@ pub fn appearance_under_box(cells: &[f32], channels: usize, bbox: [f32; 4]) -> V
     out
 }
 
+/// Values per class in [`detection_rows`]: the appearance, then box x1, y1, x2, y2 as fractions
+/// of the view's side, then the confidence.
+pub fn detection_row_width(channels: usize) -> usize {
+    channels + 5
+}
+
+/// A view's detections as one row per detector class, in `classes`' order (the ORG agent's
+/// input, docs/TRAINING.md "The detector setting"): the appearance under the box
+/// ([`appearance_under_box`] over the encoder's `cells`), the box divided by the view's side,
+/// and the confidence; a class not detected in the view is a row of zeros.
+pub fn detection_rows(
+    detections: &[Detection],
+    classes: &[ObjectClass],
+    cells: &[f32],
+    channels: usize,
+) -> Vec<f32> {
+    let width = detection_row_width(channels);
+    let mut rows = vec![0.0f32; classes.len() * width];
+    for det in detections {
+        let Some(k) = classes.iter().position(|&c| c == det.class) else {
+            continue;
+        };
+        let row = &mut rows[k * width..(k + 1) * width];
+        row[..channels].copy_from_slice(&appearance_under_box(cells, channels, det.bbox));
+        for (v, b) in row[channels..channels + 4].iter_mut().zip(det.bbox) {
+            *v = b / OBS_SIZE as f32;
+        }
+        row[channels + 4] = det.confidence;
+    }
+    rows
+}
+
+/// The target indicator over `classes` (1 on the target's row, 0 elsewhere; all 0 when the
+/// target is not a detector class).
+pub fn target_indicator(classes: &[ObjectClass], target: ObjectClass) -> Vec<f32> {
+    classes
+        .iter()
+        .map(|&c| if c == target { 1.0 } else { 0.0 })
+        .collect()
+}
+
 /// Renders the instance buffer a pose's detections are taken from (the observation's size).
 pub fn render_instances(scene: &Scene, pose: Pose, frame: &mut Frame) {
     render(scene, &pose.camera(), OBS_SIZE, Channels::Instances, frame);
@@ -439,6 +480,40 @@ mod tests {
         let all = appearance_under_box(&cells, channels, [0.0, 0.0, 112.0, 112.0]);
         let mean0 = (0..49).map(|c| cells[c * channels]).sum::<f32>() / 49.0;
         assert!((all[0] - mean0).abs() < 1e-4);
+    }
+
+    /// A detected class's row holds its appearance, box over the view's side and confidence;
+    /// an undetected class's row is zeros; a detection of a class outside the list is dropped.
+    #[test]
+    fn detection_rows_lay_out_each_class_and_zero_the_undetected() {
+        use ObjectClass::*;
+        let channels = 2;
+        let cells: Vec<f32> = (0..49 * channels).map(|i| i as f32).collect();
+        let classes = [Toaster, Towel, Sink];
+        let det = |class, bbox| Detection {
+            class,
+            bbox,
+            confidence: 0.5,
+            pixels: 10,
+        };
+        let dets = [
+            det(Sink, [33.0, 17.0, 47.0, 31.0]),
+            det(Bed, [0.0, 0.0, 16.0, 16.0]),
+        ];
+        let rows = detection_rows(&dets, &classes, &cells, channels);
+        let width = detection_row_width(channels);
+        assert_eq!(rows.len(), 3 * width);
+        assert!(rows[..2 * width].iter().all(|&v| v == 0.0), "{rows:?}");
+        let sink = &rows[2 * width..];
+        let side = OBS_SIZE as f32;
+        let appearance = appearance_under_box(&cells, channels, [33.0, 17.0, 47.0, 31.0]);
+        assert_eq!(&sink[..channels], &appearance[..]);
+        assert_eq!(
+            &sink[channels..],
+            &[33.0 / side, 17.0 / side, 47.0 / side, 31.0 / side, 0.5]
+        );
+        assert_eq!(target_indicator(&classes, Towel), vec![0.0, 1.0, 0.0]);
+        assert_eq!(target_indicator(&classes, Bed), vec![0.0; 3]);
     }
 
     #[test]

@@ -15,6 +15,7 @@ mod config;
 mod deltas;
 mod layers;
 mod learned_loss;
+mod org;
 mod scene_prior;
 pub use attention::*;
 pub use config::{Adaptation, ModelConfig, ModelKind};
@@ -23,6 +24,9 @@ pub use layers::{BiasFree, Dense, LstmCell};
 pub use learned_loss::{
     learned_interaction_loss, learned_loss_directional, learned_loss_with_slopes, LeakySlopes,
     LearnedLoss, WINDOW,
+};
+pub use org::{
+    org_class_maps, org_joint_cells, org_propagate, org_relation_matrix, OrgGraph, DETECTION_INFO,
 };
 pub use scene_prior::ScenePriorGraph;
 
