@@ -196,6 +196,7 @@ for dir in "$ROOT"/*/; do
   case " $PUBLISH_WEIGHTS " in
     *" ${name%-s*} "*)
       for f in "$dir"/weights/*.bpk; do
+        [ -e "$f" ] || continue   # a run restored from its published files has no weights
         case $(basename "$f") in encoder.bpk) ;; *) cmp -s "$f" "$PUBLISH/$name/weights/$(basename "$f")" || cp "$f" "$PUBLISH/$name/weights/" ;; esac
       done ;;
   esac
