@@ -39,38 +39,33 @@ pub(crate) mod testutil {
     use rayon::prelude::*;
     use std::sync::{Arc, OnceLock};
 
-    /// A shipped weights file, `web/weights/<file>`.
-    pub fn shipped_file(file: &str) -> Vec<u8> {
+    /// A committed file, `<folder>/<file>` with `folder` relative to the repository root.
+    pub fn committed_file(folder: &str, file: &str) -> Vec<u8> {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../web/weights")
+            .join("..")
+            .join(folder)
             .join(file);
         std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
     }
 
-    /// A shipped artifact, `web/weights/<name>.json` read as its manifest and `<name>.bpk`.
-    #[cfg(feature = "learn")]
-    pub fn shipped(name: &str) -> (crate::artifacts::Manifest, Vec<u8>) {
-        let json = shipped_file(&format!("{name}.json"));
-        let manifest = crate::artifacts::Manifest::from_json(std::str::from_utf8(&json).unwrap())
-            .unwrap_or_else(|e| panic!("web/weights/{name}.json: {e}"));
-        (manifest, shipped_file(&format!("{name}.bpk")))
+    /// A shipped weights file, `web/weights/<file>`.
+    pub fn shipped_file(file: &str) -> Vec<u8> {
+        committed_file("web/weights", file)
     }
 
-    /// A committed artifact outside web/weights: `<folder>/<name>.json` and `<name>.bpk`, with
-    /// `folder` relative to the repository root.
+    /// A committed artifact: `<folder>/<name>.json` read as its manifest and `<name>.bpk`.
     #[cfg(feature = "learn")]
     pub fn committed(folder: &str, name: &str) -> (crate::artifacts::Manifest, Vec<u8>) {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join(folder);
-        let read = |file: String| {
-            let path = dir.join(file);
-            std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-        };
-        let json = read(format!("{name}.json"));
+        let json = committed_file(folder, &format!("{name}.json"));
         let manifest = crate::artifacts::Manifest::from_json(std::str::from_utf8(&json).unwrap())
             .unwrap_or_else(|e| panic!("{folder}/{name}.json: {e}"));
-        (manifest, read(format!("{name}.bpk")))
+        (manifest, committed_file(folder, &format!("{name}.bpk")))
+    }
+
+    /// A shipped artifact, `web/weights/<name>.json` and `<name>.bpk`.
+    #[cfg(feature = "learn")]
+    pub fn shipped(name: &str) -> (crate::artifacts::Manifest, Vec<u8>) {
+        committed("web/weights", name)
     }
 
     pub fn worlds(split: Split) -> &'static [Arc<World>] {

@@ -285,18 +285,33 @@ impl InputTape {
         x: Tensor<2>,
         h: Tensor<2>,
     ) -> Tensor<2> {
-        let [b, _] = x.dims();
         let w_ih_t = self.transposed(w_ih);
+        let input_part = x.clone().matmul(w_ih_t.transpose());
+        self.record_gates(input_part, x.detach().inner(), w_ih, w_hh, bias, h)
+    }
+
+    /// The gates `input_part + h·W_hh + b` (+ the probe), recorded with `x`, the untracked
+    /// input that made `input_part` (x·W_ih, however computed), for W_ih's gradient.
+    fn record_gates(
+        &mut self,
+        input_part: Tensor<2>,
+        x: Tensor<2>,
+        w_ih: &Param<Tensor<2>>,
+        w_hh: &Param<Tensor<2>>,
+        bias: &Param<Tensor<1>>,
+        h: Tensor<2>,
+    ) -> Tensor<2> {
+        let [b, gates_out] = input_part.dims();
         let w_hh_t = self.transposed(w_hh);
-        let gates_out = w_ih_t.dims()[0];
-        let probe = Tensor::<2>::zeros([b, gates_out], &x.device()).require_grad();
-        let y = x.clone().matmul(w_ih_t.transpose())
+        // On the input part's device, the tracked one.
+        let probe = Tensor::<2>::zeros([b, gates_out], &input_part.device()).require_grad();
+        let y = input_part
             + h.clone().matmul(w_hh_t.transpose())
             + bias.val().inner().unsqueeze_dim(0)
             + probe.clone();
         self.records.push(Record {
             probe,
-            inputs: vec![(w_ih.id, x.detach().inner()), (w_hh.id, h.detach().inner())],
+            inputs: vec![(w_ih.id, x), (w_hh.id, h.detach().inner())],
             bias: Some(bias.id),
             episodes: self.row_episodes(b, b),
         });
@@ -332,7 +347,6 @@ impl InputTape {
         h: Tensor<2>,
     ) -> Tensor<2> {
         let [b, n, d] = s.dims();
-        let w_hh_t = self.transposed(w_hh);
         // The transposed copy serves the deferred product dG·W_ihᵀ after backward.
         let w_ih_t = self.transposed(w_ih);
         let gates_out = w_ih_t.dims()[0];
@@ -348,18 +362,8 @@ impl InputTape {
         let u = r.clone().swap_dims(0, 1).matmul(blocks).swap_dims(0, 1);
         let p_value = p.clone().inner();
         let x = (r * p_value.clone().unsqueeze_dim(2)).reshape([b, n * d]);
-        // On p's device, the tracked one (the flat form's x is always tracked there too).
-        let probe = Tensor::<2>::zeros([b, gates_out], &p.device()).require_grad();
-        let y = p.unsqueeze_dim::<3>(1).matmul(u).reshape([b, gates_out])
-            + h.clone().matmul(w_hh_t.transpose())
-            + bias.val().inner().unsqueeze_dim(0)
-            + probe.clone();
-        self.records.push(Record {
-            probe,
-            inputs: vec![(w_ih.id, x), (w_hh.id, h.detach().inner())],
-            bias: Some(bias.id),
-            episodes: self.row_episodes(b, b),
-        });
+        let input_part = p.unsqueeze_dim::<3>(1).matmul(u).reshape([b, gates_out]);
+        let y = self.record_gates(input_part, x, w_ih, w_hh, bias, h);
         self.attended.push(AttendedInput {
             gates: self.records.len() - 1,
             cells: cells_record,

@@ -175,20 +175,10 @@ impl LstmCell {
         c: Tensor<2>,
         path: &mut LinearPath,
     ) -> (Tensor<2>, Tensor<2>) {
-        let gates = match (x, path.tape.as_deref_mut()) {
-            (LstmInput::Flat(x), None) => {
-                let gates = x.clone().matmul(self.w_ih.val())
-                    + h.clone().matmul(self.w_hh.val())
-                    + self.bias.val().unsqueeze_dim(0);
-                path.adapted(gates, &self.w_ih, Some(&self.bias), x)
-            }
-            (LstmInput::Flat(x), Some(tape)) => {
-                let gates =
-                    tape.lstm_gates(&self.w_ih, &self.w_hh, &self.bias, x.clone(), h.clone());
-                path.adapted(gates, &self.w_ih, Some(&self.bias), x)
-            }
-            (LstmInput::Attended { p, s, cells_record }, Some(tape)) => {
+        let gates = match x {
+            LstmInput::Attended { p, s, cells_record } if path.tape.is_some() => {
                 assert!(path.deltas.is_none(), "an attended input is never adapted");
+                let tape = path.tape.as_deref_mut().expect("checked");
                 tape.lstm_gates_attended(
                     &self.w_ih,
                     &self.w_hh,
@@ -200,11 +190,19 @@ impl LstmCell {
                     h.clone(),
                 )
             }
-            (LstmInput::Attended { p, s, .. }, None) => {
-                let x = super::attention::attended_embedding(p, s);
-                x.matmul(self.w_ih.val())
-                    + h.clone().matmul(self.w_hh.val())
-                    + self.bias.val().unsqueeze_dim(0)
+            x => {
+                let x = x.into_flat();
+                let gates = match path.tape.as_deref_mut() {
+                    None => {
+                        x.clone().matmul(self.w_ih.val())
+                            + h.clone().matmul(self.w_hh.val())
+                            + self.bias.val().unsqueeze_dim(0)
+                    }
+                    Some(tape) => {
+                        tape.lstm_gates(&self.w_ih, &self.w_hh, &self.bias, x.clone(), h.clone())
+                    }
+                };
+                path.adapted(gates, &self.w_ih, Some(&self.bias), x)
             }
         };
         let gates = path.adapted(gates, &self.w_hh, None, h);

@@ -70,6 +70,16 @@ pub enum LstmInput {
     },
 }
 
+impl LstmInput {
+    /// The input as one vector per row (eq. 2's flattening for an attended one).
+    pub fn into_flat(self) -> Tensor<2> {
+        match self {
+            LstmInput::Flat(x) => x,
+            LstmInput::Attended { p, s, .. } => attended_embedding(p, s),
+        }
+    }
+}
+
 /// Recurrent state carried between steps.
 #[derive(Clone, Debug)]
 pub struct Recurrent {
@@ -914,30 +924,42 @@ mod tests {
 
     /// A BPTT loss over 4 steps of 3 rows, with or without the tape; dropout seeded
     /// identically. Row r's terms are weighted by `weights[r]`, so a one-hot weight gives that
-    /// row's (episode's) own loss.
+    /// row's (episode's) own loss. With `shrink`, row 1's episode ends after two steps and
+    /// rows 0 and 2 go on, in the rollout's way (`set_rows`, `Recurrent::rows`).
     fn rollout_loss(
         p: &Policy,
         d: &Device,
         weights: [f32; 3],
+        shrink: bool,
         tape: Option<&mut InputTape>,
     ) -> Tensor<1> {
         let mut rng = Rng::new(7);
         let mut st = Recurrent::zeros(3, d);
         let mut loss: Option<Tensor<1>> = None;
         let mut tape = tape;
-        let w = Tensor::<2>::from_data(TensorData::new(weights.to_vec(), [3, 1]), d);
+        let mut live = vec![0, 1, 2];
         for t in 0..4 {
+            if shrink && t == 2 {
+                live = vec![0, 2];
+                st = st.rows(&live);
+                if let Some(tape) = tape.as_deref_mut() {
+                    tape.set_rows(&live);
+                }
+            }
+            let b = live.len();
+            let w: Vec<f32> = live.iter().map(|&r| weights[r]).collect();
+            let w = Tensor::<2>::from_data(TensorData::new(w, [b, 1]), d);
             let out = p.step_taped(
-                random([3, CELLS, DV], 40 + t, d),
-                random2([3, DW], 50, d),
+                random([b, CELLS, DV], 40 + t, d),
+                random2([b, DW], 50, d),
                 &st,
                 Some(&mut rng),
                 tape.as_deref_mut(),
             );
             let term = ((out.logits.clone().narrow(1, t as usize, 1) * 3.0
                 + out.value.clone().powf_scalar(2.0))
-                * w.clone())
-            .sum();
+                * w)
+                .sum();
             loss = Some(match loss {
                 Some(l) => l + term,
                 None => term,
@@ -989,9 +1011,9 @@ mod tests {
         let d = device().autodiff();
         for kind in ModelKind::ALL {
             let p = policy(kind, &d);
-            let plain = plain_gradients(&p, rollout_loss(&p, &d, [1.0; 3], None));
+            let plain = plain_gradients(&p, rollout_loss(&p, &d, [1.0; 3], false, None));
             let mut tape = InputTape::default();
-            let mut raw = rollout_loss(&p, &d, [1.0; 3], Some(&mut tape)).backward();
+            let mut raw = rollout_loss(&p, &d, [1.0; 3], false, Some(&mut tape)).backward();
             let taped: HashMap<ParamId, Vec<f32>> = tape
                 .gradients(&mut raw)
                 .into_iter()
@@ -1017,37 +1039,6 @@ mod tests {
     #[test]
     fn taped_gradients_equal_plain_autodiff_as_the_batch_shrinks() {
         let d = device().autodiff();
-        let loss = |p: &Policy, mut tape: Option<&mut InputTape>| {
-            let mut rng = Rng::new(7);
-            let mut st = Recurrent::zeros(3, &d);
-            let mut total: Option<Tensor<1>> = None;
-            for t in 0..4u64 {
-                let live: Vec<usize> = if t < 2 { vec![0, 1, 2] } else { vec![0, 2] };
-                if t == 2 {
-                    st = st.rows(&[0, 2]);
-                }
-                if let Some(tape) = tape.as_deref_mut() {
-                    tape.set_rows(&live);
-                }
-                let b = live.len();
-                let out = p.step_taped(
-                    random([b, CELLS, DV], 60 + t, &d),
-                    random2([b, DW], 70, &d),
-                    &st,
-                    Some(&mut rng),
-                    tape.as_deref_mut(),
-                );
-                let term = (out.logits.clone().narrow(1, t as usize, 1) * 3.0
-                    + out.value.clone().powf_scalar(2.0))
-                .sum();
-                total = Some(match total {
-                    Some(l) => l + term,
-                    None => term,
-                });
-                st = out.state;
-            }
-            total.unwrap()
-        };
         for kind in [
             ModelKind::Ours,
             ModelKind::NoTarget,
@@ -1055,9 +1046,9 @@ mod tests {
             ModelKind::Baseline,
         ] {
             let p = policy(kind, &d);
-            let plain = plain_gradients(&p, loss(&p, None));
+            let plain = plain_gradients(&p, rollout_loss(&p, &d, [1.0; 3], true, None));
             let mut tape = InputTape::default();
-            let mut raw = loss(&p, Some(&mut tape)).backward();
+            let mut raw = rollout_loss(&p, &d, [1.0; 3], true, Some(&mut tape)).backward();
             let taped: HashMap<ParamId, Vec<f32>> = tape
                 .gradients(&mut raw)
                 .into_iter()
@@ -1083,12 +1074,12 @@ mod tests {
         ] {
             let p = policy(kind, &d);
             let mut tape = InputTape::default();
-            let mut raw = rollout_loss(&p, &d, [1.0; 3], Some(&mut tape)).backward();
+            let mut raw = rollout_loss(&p, &d, [1.0; 3], false, Some(&mut tape)).backward();
             let stacked = tape.episode_gradients(&mut raw, 3);
             for e in 0..3 {
                 let mut one_hot = [0.0; 3];
                 one_hot[e] = 1.0;
-                let own = plain_gradients(&p, rollout_loss(&p, &d, one_hot, None));
+                let own = plain_gradients(&p, rollout_loss(&p, &d, one_hot, false, None));
                 assert_eq!(own.len(), stacked.len());
                 for (id, a) in &own {
                     let diff = relative_difference(a, &stacked[id].dense_step(e));
