@@ -44,10 +44,11 @@ JOBS=${JOBS:-2}
 ROOT=${ROOT:-runs/reproduce}
 ENCODER=${ENCODER:-web/weights}                # folder holding the frozen encoder.json + .bpk
 # The paper's rows: seeds 1 and 2 for ours, the baseline and their adaptive rows (savn,
-# ours-adaptive), seed 1 for the ablations and for
+# ours-adaptive) and for Table 3's detector setting (org, ours-org: Du et al.'s ORG and ours on
+# it, on degraded detections), seed 1 for the ablations and for
 # ours-a3c (ours trained by 2 asynchronous workers of 6 episodes each; it uses both cores, so it
 # runs alone, after the others).
-SYSTEMS=${SYSTEMS:-"ours baseline savn ours-adaptive scene-prior no-target no-action no-memory beta1 mha concat ours-a3c"}
+SYSTEMS=${SYSTEMS:-"ours baseline savn ours-adaptive scene-prior no-target no-action no-memory beta1 mha concat org ours-org ours-a3c"}
 SEEDS=${SEEDS:-"1 2"}
 ABLATION_SEEDS=${ABLATION_SEEDS:-"1"}
 
@@ -144,7 +145,7 @@ runs=()
 [ "${TABLES_ONLY:-0}" = 1 ] && SYSTEMS=""
 for system in $SYSTEMS; do
   case $system in ours-a3c|savn|ours-adaptive) continue ;; esac
-  case $system in ours|baseline) seeds=$SEEDS ;; *) seeds=$ABLATION_SEEDS ;; esac
+  case $system in ours|baseline|org|ours-org) seeds=$SEEDS ;; *) seeds=$ABLATION_SEEDS ;; esac
   for seed in $seeds; do runs+=("$system $seed"); done
 done
 # Failed runs are counted and named; the tables are still written from the others, and the script

@@ -163,6 +163,17 @@ cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --
 cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/ours.json" --split test --sample 20 --json "$smoke/eval.json" >/dev/null
 node -e 'const r = require(process.argv[1]); if (r.episodes !== 20 || r.agent !== "ours") process.exit(1)' "$PWD/$smoke/eval.json" ||
   fail "the smoke model's report is not 20 episodes of ours"
+# The detector setting: ORG and ours on ORG train on the detector's rows (degraded by default,
+# recorded in the manifest), and eval reports the share of views along their paths in which
+# the target is detected.
+for model in org ours-org; do
+  run_dir="$smoke/$model" train --model "$model" --episodes 24 >/dev/null
+  grep -q '"detector": "degraded"' "$smoke/weights/$model.json" || fail "the $model export records no detector"
+  cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weights/$model.json" --sample 8 \
+    > "$smoke/$model-eval.md" || fail "eval of the $model smoke weights failed"
+  grep -q "The detector reports the target in .*% of the views along the paths" "$smoke/$model-eval.md" ||
+    fail "eval of $model does not report the detected views"
+done
 # The tables of scripts/reproduce.sh from a folder laid out as it writes one.
 tables=target/smoke-tables
 rm -rf "$tables"
@@ -207,6 +218,9 @@ expect_error "possible values: all, encoder, policy" cargo run --release --quiet
 expect_error "possible values: flex, ndarray" cargo run --release --quiet --bin train -- --backend gpu
 expect_error "pass --update rounds" cargo run --release --quiet --bin train -- --adapt
 expect_error "unknown meta-gradient 'second'" cargo run --release --quiet --bin train -- --meta second
+expect_error "unknown detector 'blurry'" cargo run --release --quiet --bin train -- --model org --detector blurry
+expect_error "ours reads no detections" cargo run --release --quiet --bin train -- --model ours --detector perfect
+expect_error "org trains non-adaptive" cargo run --release --quiet --bin train -- --model org --adapt --update rounds
 expect_error "detector box_jitter must be in .0, 1., not 2" cargo run --release --quiet --bin eval -- detections --box-jitter 2
 # A run folder that holds a checkpoint is not restarted over it, and a damaged checkpoint is
 # refused by name, not overwritten.

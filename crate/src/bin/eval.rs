@@ -10,12 +10,13 @@ use clap::{Parser, Subcommand};
 use rayon::prelude::*;
 use spatial_nav::agents::{episode_seed, run_episode, Agent, OracleAgent, RandomAgent};
 use spatial_nav::cli::{build_worlds, build_worlds_with, progress_bar};
-use spatial_nav::detect::DetectorNoise;
+use spatial_nav::detect::{target_detected_along, DetectorNoise};
 use spatial_nav::episodes::{
     generate_set, generate_zero_shot_set, named_set, scene_episodes, Episode, EpisodeSet,
     ZERO_SHOT_NAME,
 };
 use spatial_nav::metrics::{FailureModes, Outcome, Report};
+use spatial_nav::render::Frame;
 use spatial_nav::results::{tables_markdown, RunResult};
 use spatial_nav::rng::Rng;
 use spatial_nav::scene::{SceneId, Split};
@@ -547,10 +548,14 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
     }
     let bar = progress(set.episodes.len(), "episodes");
     let mut agent_name = args.agent.clone();
+    // The detector a detector-setting policy reads, for the share of its views that show the
+    // target detected.
+    let mut detector = None;
     let results: Vec<(Outcome, Vec<spatial_nav::rules::Action>)> = if args.agent == "model" {
         let device = spatial_nav::a2c::backend_device(&args.backend)?;
         let (policy, encoder, name) = load_model(&args, &device)?;
         agent_name = name;
+        detector = policy.config.detector;
         let words = spatial_nav::words::WordVectors::builtin();
         let mut cache = spatial_nav::rollout::FeatureCache::new(encoder, device.clone());
         spatial_nav::rollout::run_policy_episodes(
@@ -593,7 +598,18 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
         (None, Some(n)) => format!("{} (sample of {n}, seed {})", set.split.name(), args.seed),
         _ => set.name().to_string(),
     };
-    let report = Report::new(&agent_name, &label, &outcomes);
+    let mut report = Report::new(&agent_name, &label, &outcomes);
+    if let Some(detector) = detector {
+        let counts: Vec<(usize, usize)> = results
+            .par_iter()
+            .zip(&set.episodes)
+            .map_init(Frame::default, |frame, ((_, actions), ep)| {
+                target_detected_along(&worlds[&ep.scene], ep, actions, detector, frame)
+            })
+            .collect();
+        let (detected, views) = counts.iter().fold((0, 0), |(d, v), (a, b)| (d + a, v + b));
+        report.target_detected = Some(100.0 * detected as f64 / views.max(1) as f64);
+    }
     print!("{}", report.to_markdown());
     print!("\n{}", FailureModes::of(&results).to_line());
     if let Some(path) = &args.json {

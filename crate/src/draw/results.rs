@@ -121,7 +121,26 @@ pub const PAPER_ROWS: &[PaperRow] = &[
         table: 2,
         numbers: None,
     },
+    // The detector setting (Du et al. 2020): the paper gives only ours' gains over ORG
+    // (`DETECTOR_GAINS`), no absolute rows.
+    PaperRow {
+        system: "org",
+        label: "ORG (Du et al.)",
+        table: 3,
+        numbers: None,
+    },
+    PaperRow {
+        system: "ours-org",
+        label: "Ours on ORG",
+        table: 3,
+        numbers: None,
+    },
 ];
+
+/// The paper's gains of ours on ORG over ORG in the detector setting, in its columns' order
+/// (SPL, Success, SPL L≥5, Success L≥5), in %; it does not say whether they are points or
+/// relative, so Table 3 gives both of ours beside them.
+pub const DETECTOR_GAINS: [f64; 4] = [9.1, 9.2, 13.2, 13.7];
 
 /// The paper's SAVN and Ours (A2C) rows, in both of its tables.
 const SAVN: [f64; 4] = [16.15, 40.86, 13.91, 28.70];
@@ -224,6 +243,10 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
     for (table, title) in [
         (1u8, "Table 1: navigation on the 1000 test episodes"),
         (2, "Table 2: ablations"),
+        (
+            3,
+            "Table 3: the detector setting (Du et al. 2020; degraded detections)",
+        ),
     ] {
         out += &format!("### {title}\n\n");
         out += "| system | seeds | parameters | episodes trained | tested checkpoint (episodes) | run wall min | best val Success | SPL | Success | SPL L≥5 | Success L≥5 | paper SPL | paper Success | paper SPL L≥5 | paper Success L≥5 |\n";
@@ -272,6 +295,9 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
                 paper.join(" | "),
             );
         }
+        if table == 3 {
+            out += &detector_gains_markdown(&measured);
+        }
         out += "\n";
     }
     out += &orderings_markdown(&measured);
@@ -307,6 +333,31 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
         out += &format!("| {} | {} |\n", row.label, cells.join(" | "));
     }
     out
+}
+
+/// Ours on ORG's gains over ORG, in points and relative to ORG, beside the paper's
+/// ([`DETECTOR_GAINS`]); nothing until both have run.
+fn detector_gains_markdown(measured: &BTreeMap<&str, Measured>) -> String {
+    let (Some(org), Some(ours)) = (measured.get("org"), measured.get("ours-org")) else {
+        return String::new();
+    };
+    let cell = |k: usize| {
+        let (a, b) = (org.mean[k], ours.mean[k]);
+        let relative = if a > 0.0 {
+            format!("{:+.1}%", 100.0 * (b - a) / a)
+        } else {
+            "–".into()
+        };
+        format!(
+            "{:+.2} ({relative}; paper +{:.1}%)",
+            b - a,
+            DETECTOR_GAINS[k]
+        )
+    };
+    format!(
+        "| Ours on ORG − ORG: points (relative; the paper's gain) | | | | | | | {} | | | | |\n",
+        (0..4).map(cell).collect::<Vec<_>>().join(" | ")
+    )
 }
 
 /// Whether our measurements put two systems in the paper's order, and whether that is more
@@ -411,6 +462,7 @@ mod tests {
             overall: s.clone(),
             by_room: [("kitchen".to_string(), s)].into_iter().collect(),
             episode_outcomes: String::new(),
+            target_detected: None,
         }
     }
 
@@ -453,6 +505,21 @@ mod tests {
         assert!(md.contains(
             "| Baseline, non-adaptive (extra) | 1 | 7 | 120 | 100 | 1.50 | 9.00 | 4.00 | 8.00 |"
         ), "{md}");
+    }
+
+    /// Table 3 gives ours on ORG's gain over ORG in points and relative, beside the paper's,
+    /// once both have run.
+    #[test]
+    fn table_3_gives_ours_gain_over_org() {
+        let md = tables_markdown(&[run("org", 1, 40.0)]);
+        assert!(md.contains("### Table 3") && md.contains("| Ours on ORG | not run |"));
+        assert!(!md.contains("Ours on ORG − ORG"), "{md}");
+        let md = tables_markdown(&[run("org", 1, 40.0), run("ours-org", 1, 50.0)]);
+        // Success 40 → 50: +10 points, +25%; SPL 20 → 25: +5 points, +25%.
+        assert!(
+            md.contains("| +5.00 (+25.0%; paper +9.1%) | +10.00 (+25.0%; paper +9.2%) |"),
+            "{md}"
+        );
     }
 
     #[test]

@@ -4,7 +4,7 @@ use crate::amsgrad::{Amsgrad, Gradient};
 use crate::catalog::ObjectClass;
 use crate::encoder::FEATURE_DIM;
 use crate::episodes::{Episode, TrainingSampler};
-use crate::model::{Policy, Recurrent, CELLS};
+use crate::model::{Detector, Percept, Policy, Recurrent, CELLS};
 use crate::returns::{returns_and_advantages, GAMMA, TAU};
 use crate::rng::Rng;
 use crate::rollout::{sample_action, tensor2, tensor3, to_vec, word_batch, FeatureCache};
@@ -19,25 +19,23 @@ use burn::tensor::TensorData;
 use std::collections::HashMap;
 use std::sync::Arc;
 
-/// The policy's inputs for the episodes `envs` (batch rows in that order): the features
-/// [B, 49, d_v] of their current states and their targets' word vectors [B, d_g].
+/// The policy's inputs for the episodes `envs` (batch rows in that order): the percept of
+/// their current states (the features [B, 49, d_v], and `detector`'s rows in the detector
+/// setting) and their targets' word vectors [B, d_g].
 fn observe(
     cache: &mut FeatureCache,
     words: &WordVectors,
     tasks: &[(Arc<World>, Episode)],
     states: &[StateId],
     envs: &[usize],
+    detector: Option<Detector>,
     device: &Device,
-) -> (Tensor<3>, Tensor<2>) {
+) -> (Percept, Tensor<2>) {
     let reqs: Vec<(&Arc<World>, StateId)> =
         envs.iter().map(|&e| (&tasks[e].0, states[e])).collect();
     let targets: Vec<ObjectClass> = envs.iter().map(|&e| tasks[e].1.target).collect();
     (
-        tensor3(
-            cache.gather(&reqs),
-            [envs.len(), CELLS, FEATURE_DIM],
-            device,
-        ),
+        cache.percept(&reqs, &targets, detector, device),
         word_batch(words, &targets, device),
     )
 }
@@ -126,7 +124,8 @@ pub fn a2c_loss(
             break;
         }
         let b = live.len();
-        let (feats, word) = observe(cache, words, &tasks, &states, &live, device);
+        let detector = policy.config.detector;
+        let (feats, word) = observe(cache, words, &tasks, &states, &live, detector, device);
         tape.set_rows(&live);
         let out = policy.step_taped(feats, word, &recurrent, Some(rng), Some(&mut tape));
         let logp = log_softmax(out.logits.clone(), 1);
@@ -186,7 +185,8 @@ pub fn a2c_loss(
     // Bootstrap episodes cut by the cap with the critic's value of their last state (SAVN).
     let mut bootstrap = vec![0.0f32; n_envs];
     if let Some((envs, state)) = capped.filter(|(envs, _)| !envs.is_empty()) {
-        let (feats, word) = observe(cache, words, &tasks, &states, &envs, device);
+        let detector = policy.config.detector;
+        let (feats, word) = observe(cache, words, &tasks, &states, &envs, detector, device);
         let v = to_vec(policy.step(feats, word, &state, None).value);
         for (&e, v) in envs.iter().zip(v) {
             bootstrap[e] = v;
@@ -649,14 +649,21 @@ mod tests {
     }
 
     /// A round's per-episode gradients sum to its whole gradient (before clipping), on real
-    /// episodes where finished ones leave the batch.
+    /// episodes where finished ones leave the batch: for ours, and for the detector setting's
+    /// two policies on real detections.
     #[test]
     fn a_rounds_episode_gradients_sum_to_its_whole_gradient() {
+        for kind in [ModelKind::Ours, ModelKind::Org, ModelKind::OursOrg] {
+            episode_gradients_sum_to_the_whole(kind);
+        }
+    }
+
+    fn episode_gradients_sum_to_the_whole(kind: ModelKind) {
         let device = Device::flex();
         let ad = device.clone().autodiff();
         let tasks = scene_tasks(crate::catalog::RoomType::Kitchen, 2, 5, 20);
         let words = WordVectors::builtin();
-        let config = ours_config(&words);
+        let config = ModelConfig::new(kind, FEATURE_DIM, words.dim());
         let policy = Policy::new(config, 4, &ad);
         let mut cache = FeatureCache::new(shipped_encoder(&device), device.clone());
         let run = |cache: &mut FeatureCache| {
@@ -685,11 +692,71 @@ mod tests {
                 let sum: f32 = steps.iter().map(|s| s[i]).sum();
                 assert!(
                     (sum - w[i]).abs() <= 1e-4 * scale,
-                    "{id:?}[{i}]: {sum} vs {}",
+                    "{}: {id:?}[{i}]: {sum} vs {}",
+                    kind.name(),
                     w[i]
                 );
             }
         }
+    }
+
+    /// The percept of the detector setting: each class's row is the state's
+    /// [`detection_rows`] from the detector's view, with the episode's target indicator last;
+    /// a state's rows are detected once per detector and read from the cache after.
+    #[test]
+    fn the_percept_is_the_detection_rows_with_the_target_indicator() {
+        use crate::detect::{
+            detection_row_width, detection_rows, detector_classes, target_indicator,
+            view_detections,
+        };
+        use crate::render::Frame;
+        let device = Device::flex();
+        let tasks = scene_tasks(crate::catalog::RoomType::Kitchen, 2, 5, 6);
+        let mut cache = FeatureCache::new(shipped_encoder(&device), device.clone());
+        let reqs: Vec<(&Arc<World>, StateId)> = tasks
+            .iter()
+            .map(|(w, e)| (w, w.state(e.start).unwrap()))
+            .collect();
+        let targets: Vec<ObjectClass> = tasks.iter().map(|(_, e)| e.target).collect();
+        let classes = detector_classes();
+        let (c, width) = (classes.len(), detection_row_width(FEATURE_DIM));
+        assert!(cache
+            .percept(&reqs, &targets, None, &device)
+            .detections
+            .is_none());
+        let mut frame = Frame::default();
+        for detector in Detector::ALL {
+            let percept = cache.percept(&reqs, &targets, Some(detector), &device);
+            let rows = to_vec(percept.detections.clone().expect("detector rows"));
+            assert_eq!(rows.len(), reqs.len() * c * (width + 1));
+            let mut detected = 0;
+            for (k, ((w, s), target)) in reqs.iter().zip(&targets).enumerate() {
+                let cells = cache.gather(&[(w, *s)]);
+                let seen = view_detections(&w.scene, w.pose(*s), detector, &mut frame);
+                detected += seen.len();
+                let want = detection_rows(&seen, &classes, &cells, FEATURE_DIM);
+                let indicator = target_indicator(&classes, *target);
+                for j in 0..c {
+                    let got = &rows[(k * c + j) * (width + 1)..][..width + 1];
+                    assert_eq!(&got[..width], &want[j * width..][..width]);
+                    assert_eq!(got[width], indicator[j]);
+                }
+            }
+            assert!(detected > 0, "no detections in {} views", reqs.len());
+            let again = to_vec(
+                cache
+                    .percept(&reqs, &targets, Some(detector), &device)
+                    .detections
+                    .unwrap(),
+            );
+            assert_eq!(again, rows);
+        }
+        let states: std::collections::HashSet<_> = reqs.iter().map(|(_, s)| *s).collect();
+        assert_eq!(
+            cache.detected_states(),
+            2 * states.len(),
+            "detected once per state and detector"
+        );
     }
 
     /// `count` episodes (from `seed`) of one generated scene, as the sampler takes them.

@@ -177,11 +177,9 @@ pub fn load_policy(
             manifest.word_vectors.as_deref().unwrap_or("?")
         ));
     }
-    if let Some(adaptation) = &config.adaptation {
-        adaptation
-            .validate()
-            .map_err(|e| format!("policy manifest: {e}"))?;
-    }
+    config
+        .validate()
+        .map_err(|e| format!("policy manifest: {e}"))?;
     manifest.check_bytes(bytes)?;
     let record = match manifest.quantisation {
         None => read_record(bytes)?,
@@ -309,7 +307,7 @@ mod weights_index_tests {
 #[cfg(all(test, not(target_arch = "wasm32")))]
 mod adaptive_manifest_tests {
     use super::*;
-    use crate::model::{Adaptation, LearnedLoss};
+    use crate::model::{Adaptation, Detector, LearnedLoss};
     use burn::module::Param;
 
     const WORDS: &str = "test-words";
@@ -452,5 +450,48 @@ mod adaptive_manifest_tests {
         )
         .unwrap_err();
         assert!(err.contains("do not fit"), "{err}");
+    }
+
+    /// A detector-setting manifest without its detector, with an unknown one or adapting, and a
+    /// detector on a policy that reads none, are refused by name; a good one loads.
+    #[test]
+    fn detector_settings_are_refused_with_a_message() {
+        let device = Device::flex();
+        let config = ModelConfig::new(ModelKind::OursOrg, 8, 5);
+        assert_eq!(config.detector, Some(Detector::Degraded));
+        let bytes = module_bytes(Policy::new(config.clone(), 9, &device));
+        let good = manifest_of(&config, &bytes);
+        assert!(load_policy(&good, &bytes, None, WORDS, &device).is_ok());
+        let edited = |edit: &dyn Fn(&mut serde_json::Value)| {
+            let mut json: serde_json::Value = serde_json::from_str(&good.to_json()).unwrap();
+            edit(&mut json);
+            Manifest::from_json(&json.to_string())
+        };
+        let missing = edited(&|j| {
+            j["model"].as_object_mut().unwrap().remove("detector");
+        })
+        .unwrap();
+        let err = load_policy(&missing, &bytes, None, WORDS, &device).unwrap_err();
+        assert!(err.contains("needs a detector"), "{err}");
+        let unknown = edited(&|j| j["model"]["detector"] = "blurry".into());
+        assert!(format!("{:?}", unknown.unwrap_err()).contains("blurry"));
+        let adapting = edited(&|j| {
+            j["model"]["adaptation"] =
+                serde_json::to_value(Adaptation::for_kind(ModelKind::Ours)).unwrap()
+        })
+        .unwrap();
+        let err = load_policy(&adapting, &bytes, None, WORDS, &device).unwrap_err();
+        assert!(err.contains("does not adapt"), "{err}");
+        let plain = ModelConfig::new(ModelKind::Ours, 8, 5);
+        let plain_bytes = module_bytes(Policy::new(plain.clone(), 9, &device));
+        let stray = manifest_of(
+            &ModelConfig {
+                detector: Some(Detector::Perfect),
+                ..plain
+            },
+            &plain_bytes,
+        );
+        let err = load_policy(&stray, &plain_bytes, None, WORDS, &device).unwrap_err();
+        assert!(err.contains("reads no detections"), "{err}");
     }
 }

@@ -6,11 +6,15 @@
 use crate::adapt::{adapted_parameters, apply_inner_step, inner_gradients, EpisodeDelta, Window};
 use crate::agents::episode_seed;
 use crate::catalog::ObjectClass;
+use crate::detect::{
+    detection_row_width, detection_rows, detector_classes, target_indicator, view_detections,
+    Detector,
+};
 use crate::encoder::{Encoder, FEATURE_DIM};
 use crate::episodes::Episode;
 use crate::metrics::Outcome;
 use crate::model::{Adaptation, Dropout, LearnedLoss};
-use crate::model::{Policy, Recurrent, CELLS, HIDDEN};
+use crate::model::{Percept, Policy, Recurrent, CELLS, HIDDEN};
 use crate::observe::observation_chw;
 use crate::render::Frame;
 use crate::rng::Rng;
@@ -27,11 +31,16 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::Arc;
 
-/// Frozen encoder features per (scene, state), computed on first use.
+/// A scene's per-state values (features, detector rows), filled on first use.
+type PerState = Vec<Option<Box<[f32]>>>;
+
+/// Frozen encoder features per (scene, state), computed on first use; in the detector setting
+/// also each state's detector rows, per detector.
 pub struct FeatureCache {
     encoder: Encoder,
     device: Device,
-    by_scene: HashMap<SceneId, Vec<Option<Box<[f32]>>>>,
+    by_scene: HashMap<SceneId, PerState>,
+    detections: HashMap<(SceneId, Detector), PerState>,
     pub computed: usize,
 }
 
@@ -41,6 +50,7 @@ impl FeatureCache {
             encoder,
             device,
             by_scene: HashMap::new(),
+            detections: HashMap::new(),
             computed: 0,
         }
     }
@@ -90,6 +100,101 @@ impl FeatureCache {
         for (w, s) in reqs {
             out.extend_from_slice(
                 self.by_scene[&w.scene.id][*s as usize]
+                    .as_ref()
+                    .expect("filled above"),
+            );
+        }
+        out
+    }
+}
+
+impl FeatureCache {
+    /// What a policy sees in the given states, for episodes looking for `targets` (one per
+    /// request): the cells [n, 49, d_v], and with a `detector` its rows [n, C, d_v + 6] (the
+    /// state's [`detection_rows`] with the target's indicator appended to each class's row).
+    pub fn percept(
+        &mut self,
+        reqs: &[(&Arc<World>, StateId)],
+        targets: &[ObjectClass],
+        detector: Option<Detector>,
+        device: &Device,
+    ) -> Percept {
+        assert_eq!(reqs.len(), targets.len(), "one target per request");
+        let n = reqs.len();
+        let cells = tensor3(self.gather(reqs), [n, CELLS, FEATURE_DIM], device);
+        let detections = detector.map(|d| {
+            let rows = self.detector_rows(reqs, d);
+            let classes = detector_classes();
+            let (c, width) = (classes.len(), detection_row_width(FEATURE_DIM));
+            let mut out = Vec::with_capacity(n * c * (width + 1));
+            for (k, &target) in targets.iter().enumerate() {
+                let indicator = target_indicator(&classes, target);
+                for (j, flag) in indicator.into_iter().enumerate() {
+                    out.extend_from_slice(&rows[(k * c + j) * width..][..width]);
+                    out.push(flag);
+                }
+            }
+            tensor3(out, [n, c, width + 1], device)
+        });
+        Percept { cells, detections }
+    }
+
+    /// States detected so far, over every detector.
+    pub fn detected_states(&self) -> usize {
+        self.detections
+            .values()
+            .map(|slot| slot.iter().filter(|r| r.is_some()).count())
+            .sum()
+    }
+
+    /// The detector rows [n × C × (d_v + 5)] of the given states under `detector`, flattened;
+    /// missing ones are detected (in parallel) from their rendered instance buffers and the
+    /// encoder's cells, once per state and detector.
+    pub fn detector_rows(
+        &mut self,
+        reqs: &[(&Arc<World>, StateId)],
+        detector: Detector,
+    ) -> Vec<f32> {
+        let mut missing: Vec<(Arc<World>, StateId, Box<[f32]>)> = Vec::new();
+        for (w, s) in reqs {
+            let known = self
+                .detections
+                .get(&(w.scene.id, detector))
+                .is_some_and(|slot| slot[*s as usize].is_some());
+            let listed = missing
+                .iter()
+                .any(|(mw, ms, _)| mw.scene.id == w.scene.id && ms == s);
+            if !known && !listed {
+                let cells = self.gather(&[(w, *s)]).into_boxed_slice();
+                missing.push(((*w).clone(), *s, cells));
+            }
+        }
+        let classes = detector_classes();
+        let detect = |frame: &mut Frame, (w, s, cells): &(Arc<World>, StateId, Box<[f32]>)| {
+            let seen = view_detections(&w.scene, w.pose(*s), detector, frame);
+            detection_rows(&seen, &classes, cells, FEATURE_DIM).into_boxed_slice()
+        };
+        #[cfg(not(target_arch = "wasm32"))]
+        let rows: Vec<Box<[f32]>> = missing
+            .par_iter()
+            .map_init(Frame::default, detect)
+            .collect();
+        #[cfg(target_arch = "wasm32")]
+        let rows: Vec<Box<[f32]>> = {
+            let mut frame = Frame::default();
+            missing.iter().map(|m| detect(&mut frame, m)).collect()
+        };
+        for ((w, s, _), r) in missing.iter().zip(rows) {
+            let slot = self
+                .detections
+                .entry((w.scene.id, detector))
+                .or_insert_with(|| vec![None; w.state_count()]);
+            slot[*s as usize] = Some(r);
+        }
+        let mut out = Vec::new();
+        for (w, s) in reqs {
+            out.extend_from_slice(
+                self.detections[&(w.scene.id, detector)][*s as usize]
                     .as_ref()
                     .expect("filled above"),
             );
@@ -230,9 +335,9 @@ pub fn run_policy_episodes(
         let b = running.len();
         let reqs: Vec<(&Arc<World>, StateId)> =
             running.iter().map(|r| (&r.world, r.state)).collect();
-        let feats = tensor3(cache.gather(&reqs), [b, CELLS, FEATURE_DIM], device);
         let states_now: Vec<StateId> = running.iter().map(|r| r.state).collect();
         let targets: Vec<ObjectClass> = running.iter().map(|r| episodes[r.index].target).collect();
+        let feats = cache.percept(&reqs, &targets, policy.config.detector, device);
         let word = word_batch(words, &targets, device);
         let out = match adapting {
             Some((adaptation, _)) => {
@@ -390,7 +495,7 @@ pub(crate) fn begin_adapted_step(
 /// One step of the batch at each row's own θ_k (θ_0 while no row has adapted).
 pub(crate) fn adapted_step(
     policy: &Policy,
-    features: Tensor<3>,
+    features: Percept,
     words: Tensor<2>,
     state: &Recurrent,
     rows: &[&Adapting],

@@ -6,14 +6,16 @@
 
 use crate::adapt::adapted_parameters;
 use crate::agents::{Agent, OracleAgent, RandomAgent};
-use crate::encoder::FEATURE_DIM;
+use crate::detect::view_detections;
 use crate::env::{Env, EnvConfig};
 use crate::episodes::Episode;
-use crate::model::{Policy, Recurrent, CELLS};
+use crate::model::{Policy, Recurrent};
+use crate::observe::OBS_SIZE;
+use crate::render::Frame;
 use crate::rng::Rng;
 use crate::rollout::{
-    adapted_step, autodiff_of, begin_adapted_step, sample_action, take_inner_steps, tensor3,
-    to_vec, word_batch, Adapting, FeatureCache,
+    adapted_step, autodiff_of, begin_adapted_step, sample_action, take_inner_steps, to_vec,
+    word_batch, Adapting, FeatureCache,
 };
 use crate::rules::{spl, Action, Pose};
 use crate::words::WordVectors;
@@ -90,6 +92,20 @@ pub struct StepView {
     /// A policy met this view for the first time: the step rendered and encoded it (a view
     /// seen before comes from the feature cache), so the page can time the two apart.
     pub encoded: bool,
+    /// A detector-setting policy's detections in the view after the step (what its next step
+    /// reads), for the page to draw; absent for other drivers.
+    pub detections: Option<Vec<BoxView>>,
+}
+
+/// One detection as the page draws it.
+#[derive(Clone, Debug, Serialize)]
+pub struct BoxView {
+    pub class: &'static str,
+    /// x1, y1, x2, y2 as fractions of the view's side, row 0 at the top.
+    pub bbox: [f32; 4],
+    pub confidence: f32,
+    /// The episode's target.
+    pub target: bool,
 }
 
 /// An adaptive policy's state after a step (docs/ADAPTIVE.md §5).
@@ -219,6 +235,7 @@ impl LiveRun {
                 .map(crate::rules::optimal_length),
             adaptation,
             encoded: false,
+            detections: None,
         }
     }
 
@@ -239,6 +256,7 @@ impl LiveRun {
             target: self.episode.target,
         };
         let mut encoded = false;
+        let detector = model.as_ref().and_then(|(p, _)| p.config.detector);
         let (action, probs, maps) = match (&mut self.driver, given) {
             (Driver::Human, Some(a)) => (a, None, None),
             (Driver::Human, None) => return Err("a human run needs an action".into()),
@@ -261,9 +279,10 @@ impl LiveRun {
                     .state(self.env.pose())
                     .ok_or("the agent left the grid")?;
                 let cached = cache.computed;
-                let feats = tensor3(
-                    cache.gather(&[(&self.world, state)]),
-                    [1, CELLS, FEATURE_DIM],
+                let feats = cache.percept(
+                    &[(&self.world, state)],
+                    &[self.episode.target],
+                    policy.config.detector,
                     &device,
                 );
                 encoded = cache.computed > cached;
@@ -333,7 +352,24 @@ impl LiveRun {
             });
         }
         let view = self.view_of(Some(action), step.info.action_ok, probs, maps, adaptation);
-        Ok(StepView { encoded, ..view })
+        let detections = detector.map(|d| {
+            let mut frame = Frame::default();
+            let side = OBS_SIZE as f32;
+            view_detections(&self.world.scene, self.env.pose(), d, &mut frame)
+                .into_iter()
+                .map(|det| BoxView {
+                    class: det.class.name(),
+                    bbox: det.bbox.map(|v| v / side),
+                    confidence: det.confidence,
+                    target: det.class == self.episode.target,
+                })
+                .collect()
+        });
+        Ok(StepView {
+            encoded,
+            detections,
+            ..view
+        })
     }
 }
 
@@ -354,6 +390,7 @@ mod tests {
     use crate::agents::episode_seed;
     use crate::artifacts::{load_encoder, load_policy};
     use crate::episodes::fixed_set;
+    use crate::model::CELLS;
     use crate::rollout::run_policy_episodes;
     use crate::scene::{SceneId, Split};
     use crate::testutil::shipped;
@@ -468,6 +505,7 @@ mod tests {
                     "the evaluator has encoded every view of its episodes"
                 );
                 live.push(v.action);
+                assert!(v.detections.is_none(), "ours reads no detections");
                 let maps = v.maps.expect("a policy step has maps");
                 for m in [&maps.p, &maps.p_g, &maps.p_a, &maps.p_m] {
                     let total: f32 = m.iter().sum();
@@ -482,6 +520,63 @@ mod tests {
             steps += live.len();
         }
         assert!(steps > 100, "only {steps} steps compared");
+    }
+
+    /// A detector-setting policy (an untrained ours on ORG) plays live exactly as the batched
+    /// evaluator does, and each step shows the detections of the view its next step reads, the
+    /// target's marked.
+    #[test]
+    fn a_detector_policy_replays_the_evaluator_and_shows_its_detections() {
+        use crate::detect::Detector;
+        use crate::encoder::FEATURE_DIM;
+        use crate::model::{ModelConfig, ModelKind};
+        let device = Device::flex();
+        let words = WordVectors::builtin();
+        let config = ModelConfig::new(ModelKind::OursOrg, FEATURE_DIM, words.dim());
+        let policy = Policy::new(config, 5, &device);
+        let (episodes, worlds, mut cache) = test_episodes(200, &device);
+        let batched = run_policy_episodes(
+            &policy,
+            true,
+            &mut cache,
+            &words,
+            &worlds,
+            &episodes,
+            0,
+            0,
+            5,
+            &device,
+            |_| {},
+        );
+        let (mut shown, mut targets) = (0, 0);
+        let mut frame = Frame::default();
+        for (k, ep) in episodes.iter().enumerate() {
+            let mut run = policy_run(&worlds[&ep.scene], ep, k, &device);
+            let mut live = Vec::new();
+            while !run.done() {
+                let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();
+                live.push(v.action);
+                let boxes = v
+                    .detections
+                    .expect("a detector policy's step has detections");
+                let scene = &worlds[&ep.scene].scene;
+                let want = view_detections(scene, run.pose(), Detector::Degraded, &mut frame);
+                assert_eq!(boxes.len(), want.len());
+                for (b, d) in boxes.iter().zip(&want) {
+                    assert_eq!(b.class, d.class.name());
+                    assert_eq!(b.target, d.class == ep.target);
+                    assert!(b.bbox.iter().all(|x| (0.0..=1.0).contains(x)), "{b:?}");
+                    targets += b.target as usize;
+                }
+                shown += boxes.len();
+            }
+            let names: Vec<&str> = batched[k].1.iter().map(|a| a.name()).collect();
+            assert_eq!(live, names, "episode {k} ({})", ep.scene);
+        }
+        assert!(
+            shown > 0 && targets > 0,
+            "{shown} boxes, {targets} of targets"
+        );
     }
 
     /// An adaptive policy adapts each episode as it plays, live (batch 1) exactly as in the

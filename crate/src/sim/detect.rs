@@ -7,15 +7,18 @@
 //! like the encoder's features ([`DetectionCache`]).
 
 use crate::catalog::ObjectClass;
+use crate::episodes::Episode;
 use crate::observe::{CELL_PIXELS, GRID_CELLS, OBS_SIZE};
 use crate::render::{render, Channels, Frame};
 use crate::rng::Rng;
-use crate::rules::Pose;
+use crate::rules::{Action, Pose};
 use crate::scene::{Scene, SceneId};
+use crate::world::World;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
 /// The classes a detector reports: every catalogue class but the room's floor, walls and ceiling
-/// (41; Du et al. detect 22 targets and context classes of AI2-THOR, this is our catalogue's
+/// (44; Du et al. detect 22 targets and context classes of AI2-THOR, this is our catalogue's
 /// equivalent), in catalogue order.
 pub fn detector_classes() -> Vec<ObjectClass> {
     use ObjectClass::*;
@@ -252,6 +255,81 @@ pub fn target_indicator(classes: &[ObjectClass], target: ObjectClass) -> Vec<f32
         .collect()
 }
 
+/// The detector a detector-setting policy sees (`train --detector`, recorded in its manifest):
+/// [`DetectorNoise::DEGRADED`], the tables' default, or [`DetectorNoise::PERFECT`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Detector {
+    Degraded,
+    Perfect,
+}
+
+impl Detector {
+    pub const ALL: [Detector; 2] = [Detector::Degraded, Detector::Perfect];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Detector::Degraded => "degraded",
+            Detector::Perfect => "perfect",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Detector, String> {
+        Detector::ALL
+            .into_iter()
+            .find(|d| d.name() == s.trim())
+            .ok_or_else(|| format!("unknown detector '{s}' (expected degraded or perfect)"))
+    }
+
+    pub fn noise(self) -> DetectorNoise {
+        match self {
+            Detector::Degraded => DetectorNoise::DEGRADED,
+            Detector::Perfect => DetectorNoise::PERFECT,
+        }
+    }
+}
+
+/// The seed of the policies' detector: a pose's detections are a property of the simulated
+/// detector, the same in training, validation, test and on the page (as its frame is).
+pub const DETECTOR_SEED: u64 = 0x0de7_ec70;
+
+/// What `detector` reports in `pose`'s view: the instance buffer rendered into `frame` and
+/// degraded from the pose's own stream under [`DETECTOR_SEED`].
+pub fn view_detections(
+    scene: &Scene,
+    pose: Pose,
+    detector: Detector,
+    frame: &mut Frame,
+) -> Vec<Detection> {
+    render_instances(scene, pose, frame);
+    let stream = pose_stream(DETECTOR_SEED, scene.id, pose);
+    detections_in(scene, frame, &detector.noise(), stream)
+}
+
+/// Along an episode's path (its start, then each action's move), the views in which
+/// `detector` reports the episode's target, and the views: the frames the agent acted on.
+/// The paper's "test images in which the target was detected", per agent.
+pub fn target_detected_along(
+    world: &World,
+    episode: &Episode,
+    actions: &[Action],
+    detector: Detector,
+    frame: &mut Frame,
+) -> (usize, usize) {
+    let Some(mut state) = world.state(episode.start) else {
+        return (0, 0);
+    };
+    let mut detected = 0;
+    for &a in actions {
+        let seen = view_detections(&world.scene, world.pose(state), detector, frame);
+        detected += seen.iter().any(|d| d.class == episode.target) as usize;
+        if a != Action::Done {
+            state = world.move_state(state, a);
+        }
+    }
+    (detected, actions.len())
+}
+
 /// Renders the instance buffer a pose's detections are taken from (the observation's size).
 pub fn render_instances(scene: &Scene, pose: Pose, frame: &mut Frame) {
     render(scene, &pose.camera(), OBS_SIZE, Channels::Instances, frame);
@@ -463,6 +541,69 @@ mod tests {
             assert_eq!(cache.get(&world.scene, *p), d.as_slice());
         }
         assert_eq!(cache.len(), poses.len());
+    }
+
+    /// A policy's detector names parse back to themselves, a bad name is refused by name, and
+    /// its view detections are the cache's under the detector's seed and noise.
+    #[test]
+    fn policy_detectors_parse_and_see_what_the_cache_sees() {
+        for d in Detector::ALL {
+            assert_eq!(Detector::parse(d.name()), Ok(d));
+        }
+        let err = Detector::parse("blurry").unwrap_err();
+        assert!(
+            err.contains("'blurry'") && err.contains("degraded"),
+            "{err}"
+        );
+        let (world, poses) = views();
+        let mut frame = Frame::new(OBS_SIZE);
+        for d in Detector::ALL {
+            let mut cache = DetectionCache::new(d.noise(), DETECTOR_SEED).unwrap();
+            for &p in &poses {
+                let seen = view_detections(&world.scene, p, d, &mut frame);
+                assert_eq!(cache.get(&world.scene, p), seen.as_slice());
+            }
+        }
+    }
+
+    /// Along the oracle's paths a perfect detector reports the target in the last view (the
+    /// target is in view there), one view per action; degrading only drops detections.
+    #[test]
+    fn the_target_is_detected_along_the_oracles_path() {
+        use crate::agents::{run_episode, OracleAgent};
+        let world = std::sync::Arc::new(World::generate(SceneId {
+            room: RoomType::Kitchen,
+            index: 26,
+        }));
+        let mut frame = Frame::default();
+        for ep in crate::episodes::scene_episodes(&world, 4, 5) {
+            let (outcome, actions) =
+                run_episode(&world, &mut OracleAgent::default(), &ep, 1).unwrap();
+            assert!(outcome.success);
+            let (perfect, views) =
+                target_detected_along(&world, &ep, &actions, Detector::Perfect, &mut frame);
+            assert_eq!(views, actions.len());
+            let (degraded, _) =
+                target_detected_along(&world, &ep, &actions, Detector::Degraded, &mut frame);
+            assert!(degraded <= perfect, "{degraded} > {perfect}");
+            let last = world.state(ep.start).map(|mut s| {
+                for &a in &actions[..actions.len() - 1] {
+                    s = world.move_state(s, a);
+                }
+                s
+            });
+            let seen = view_detections(
+                &world.scene,
+                world.pose(last.unwrap()),
+                Detector::Perfect,
+                &mut frame,
+            );
+            assert!(
+                seen.iter().any(|d| d.class == ep.target),
+                "the Done view lacks the target"
+            );
+            assert!(perfect >= 1);
+        }
     }
 
     #[test]

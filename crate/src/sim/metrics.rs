@@ -68,6 +68,11 @@ pub struct Report {
     /// bootstrap over the episodes resamples. Reports written before it existed have none.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub episode_outcomes: String,
+    /// In the detector setting: the share (%) of the views along the agents' paths in which the
+    /// detector reports the episode's target (`detect::target_detected_along`); absent
+    /// elsewhere.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_detected: Option<f64>,
 }
 
 /// One episode as a report keeps it: enough for Success, SPL and the L ≥ 5 columns.
@@ -130,6 +135,7 @@ impl Report {
                 .map(|o| format!("{}:{}:{}", o.optimal, o.taken, o.success as u8))
                 .collect::<Vec<_>>()
                 .join(" "),
+            target_detected: None,
         }
     }
 
@@ -184,6 +190,11 @@ impl Report {
             if let Some(s) = self.by_room.get(room.name()) {
                 out.push_str(&row(room.title(), s));
             }
+        }
+        if let Some(share) = self.target_detected {
+            out.push_str(&format!(
+                "\nThe detector reports the target in {share:.2}% of the views along the paths.\n"
+            ));
         }
         out
     }

@@ -19,7 +19,7 @@ use spatial_nav::encoder::{Encoder, FEATURE_DIM};
 use spatial_nav::episodes::{fixed_set, Episode, TrainingSampler};
 use spatial_nav::meta::SecondOrder;
 use spatial_nav::metrics::{Outcome, Report};
-use spatial_nav::model::{Adaptation, ModelConfig, ModelKind};
+use spatial_nav::model::{Adaptation, Detector, ModelConfig, ModelKind};
 use spatial_nav::plot::learning_curve_svg;
 use spatial_nav::rng::Rng;
 use spatial_nav::rollout::{run_policy_episodes, FeatureCache};
@@ -47,9 +47,14 @@ use updates::UpdateSource;
     about = "Train the encoder and a navigation policy with A2C (SPEC §4-5); export weights for the page"
 )]
 struct Args {
-    /// Policy: ours, baseline, no-target, no-action, no-memory, beta1, mha, concat, scene-prior.
+    /// Policy: ours, baseline, no-target, no-action, no-memory, beta1, mha, concat, scene-prior,
+    /// or the detector setting's org (Du et al.'s ORG) and ours-org (ours over ORG's class maps).
     #[arg(long, default_value = "ours", value_parser = ModelKind::parse)]
     model: ModelKind,
+    /// The detector org and ours-org read: degraded (the tables' default: small objects missed,
+    /// jittered boxes, confidence from the visible area) or perfect. Refused for other models.
+    #[arg(long, value_parser = Detector::parse)]
+    detector: Option<Detector>,
     /// Seed of the policy's initialisation, dropout and the training episode stream.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -270,6 +275,18 @@ fn run(args: Args) -> Result<(), String> {
             "--adapt: Scene Prior is non-adaptive, as in the paper and SAVN; drop --adapt".into(),
         );
     }
+    if args.adapt && args.model.uses_detections() {
+        return Err(format!(
+            "--adapt: {} trains non-adaptive, as Du et al. train ORG; drop --adapt",
+            args.model.name()
+        ));
+    }
+    if args.detector.is_some() && !args.model.uses_detections() {
+        return Err(format!(
+            "--detector: {} reads no detections (only org and ours-org do)",
+            args.model.name()
+        ));
+    }
     if !(0.0..=1.0).contains(&args.curriculum) {
         return Err(format!(
             "--curriculum is a fraction of the episode budget in 0..=1, not {}",
@@ -440,6 +457,9 @@ fn train_policy(
         .map_err(|e| format!("cannot create {}: {e}", run_dir.display()))?;
     let mut config = ModelConfig::new(kind, FEATURE_DIM, words.dim());
     config.adaptation = args.adapt.then(|| Adaptation::for_kind(kind));
+    if let Some(detector) = args.detector {
+        config.detector = Some(detector);
+    }
     let ad = device.clone().autodiff();
     let Start {
         policy,

@@ -60,6 +60,7 @@ pub fn start_run(
                         "{path} holds a{held} run: {fix} --adapt to resume it"
                     ));
                 }
+                same_detector(&start.policy, config, &path.to_string())?;
                 eprintln!(
                     "resuming at update {} ({} episodes) from {path}",
                     start.progress.updates, start.progress.episodes,
@@ -74,7 +75,7 @@ pub fn start_run(
         ));
     }
     if let (false, Some(path)) = (start.resumed, &args.init) {
-        let (policy, episodes) = warm_start(path, args, kind, encoder_sha, words, ad)?;
+        let (policy, episodes) = warm_start(path, args, config, encoder_sha, words, ad)?;
         eprintln!(
             "starting from {} ({episodes} episodes of training)",
             path.display()
@@ -90,7 +91,7 @@ pub fn start_run(
 fn warm_start(
     path: &Path,
     args: &Args,
-    kind: ModelKind,
+    config: &ModelConfig,
     encoder_sha: &str,
     words: &WordVectors,
     device: &Device,
@@ -114,6 +115,7 @@ fn warm_start(
             m.encoder_sha256.as_deref().unwrap_or("?")
         ));
     }
+    let kind = config.kind;
     let policy = load_policy(&m, &bytes, Some(kind), words.id(), device)
         .map_err(|e| format!("--init {}: {e}", path.display()))?;
     let policy = match (policy.config.adaptation.is_some(), args.adapt) {
@@ -126,5 +128,20 @@ fn warm_start(
         }
         _ => policy,
     };
+    same_detector(&policy, config, &format!("--init {}", path.display()))?;
     Ok((policy, m.training_episodes))
+}
+
+/// Refuses to go on from a policy that reads another detector than this run's.
+fn same_detector(policy: &Policy, config: &ModelConfig, what: &str) -> Result<(), String> {
+    let name = |d: Option<spatial_nav::model::Detector>| d.map_or("no", |d| d.name());
+    if policy.config.detector != config.detector {
+        return Err(format!(
+            "{what} reads the {} detector, this run the {} one: pass --detector {}",
+            name(policy.config.detector),
+            name(config.detector),
+            name(policy.config.detector)
+        ));
+    }
+    Ok(())
 }

@@ -2,6 +2,7 @@
 //! its adaptation (SAVN's window, inner steps and α), as the weights manifest records them.
 
 use super::{CELLS, EMBED, HIDDEN, WINDOW};
+pub use crate::detect::Detector;
 use serde::{Deserialize, Serialize};
 
 /// Which policy (one `--model` flag).
@@ -19,10 +20,15 @@ pub enum ModelKind {
     /// Scene Prior (Yang et al. 2018, as SAVN builds it): the baseline's embedding joined with a
     /// graph branch over the object classes (`scene_prior.rs`).
     ScenePrior,
+    /// Du et al. 2020's object relation graph (the detector setting's agent, `org.rs`): the
+    /// detections' relation graph as 7 × 7 class maps, joined with the image's cells.
+    Org,
+    /// Ours in the detector setting: eqs. 2–9 over cells that carry ORG's class maps.
+    OursOrg,
 }
 
 impl ModelKind {
-    pub const ALL: [ModelKind; 9] = [
+    pub const ALL: [ModelKind; 11] = [
         ModelKind::Ours,
         ModelKind::Baseline,
         ModelKind::NoTarget,
@@ -32,6 +38,8 @@ impl ModelKind {
         ModelKind::Mha,
         ModelKind::Concat,
         ModelKind::ScenePrior,
+        ModelKind::Org,
+        ModelKind::OursOrg,
     ];
 
     pub fn name(self) -> &'static str {
@@ -45,6 +53,8 @@ impl ModelKind {
             ModelKind::Mha => "mha",
             ModelKind::Concat => "concat",
             ModelKind::ScenePrior => "scene-prior",
+            ModelKind::Org => "org",
+            ModelKind::OursOrg => "ours-org",
         }
     }
 
@@ -68,10 +78,18 @@ impl ModelKind {
         }
     }
 
-    /// Whether the model attends over the 7 × 7 grid (every model but the baseline and Scene
-    /// Prior, whose attention maps are uniform placeholders).
+    /// Whether the model attends over the 7 × 7 grid (every model but the baseline, Scene
+    /// Prior and ORG, whose attention maps are uniform placeholders).
     pub fn has_spatial_attention(self) -> bool {
-        !matches!(self, ModelKind::Baseline | ModelKind::ScenePrior)
+        !matches!(
+            self,
+            ModelKind::Baseline | ModelKind::ScenePrior | ModelKind::Org
+        )
+    }
+
+    /// Whether the model reads the detector's rows (the detector setting): ORG and ours on ORG.
+    pub fn uses_detections(self) -> bool {
+        matches!(self, ModelKind::Org | ModelKind::OursOrg)
     }
 
     /// Whether the model is SAVN's baseline embedding, alone or with the Scene Prior graph.
@@ -110,6 +128,10 @@ pub struct ModelConfig {
     /// policy (and in every manifest written before adaptation existed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub adaptation: Option<Adaptation>,
+    /// The detector whose rows a detector-setting policy reads (ORG, ours on ORG); `None` for
+    /// every other policy.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detector: Option<Detector>,
 }
 
 impl ModelConfig {
@@ -120,7 +142,34 @@ impl ModelConfig {
             feature_dim,
             word_dim,
             adaptation: None,
+            detector: kind.uses_detections().then_some(Detector::Degraded),
         }
+    }
+
+    /// Refuses a configuration no policy is built for: a detector on a policy that reads no
+    /// detections, none on one that does, an adaptive detector-setting policy (they train
+    /// non-adaptive, as Du et al.'s), an adaptation out of range.
+    pub fn validate(&self) -> Result<(), String> {
+        let kind = self.kind.name();
+        match (self.kind.uses_detections(), self.detector) {
+            (true, None) => return Err(format!("a '{kind}' policy needs a detector")),
+            (false, Some(d)) => {
+                return Err(format!(
+                "a '{kind}' policy reads no detections, yet its manifest names the '{}' detector",
+                d.name()
+            ))
+            }
+            _ => {}
+        }
+        if let Some(a) = self.adaptation {
+            if self.kind.uses_detections() {
+                return Err(format!(
+                    "a '{kind}' policy does not adapt (the detector setting trains non-adaptive)"
+                ));
+            }
+            a.validate()?;
+        }
+        Ok(())
     }
 
     /// The policy's name on the page, in reports and as its weights' file name: the kind's

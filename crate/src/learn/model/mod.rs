@@ -18,7 +18,7 @@ mod learned_loss;
 mod org;
 mod scene_prior;
 pub use attention::*;
-pub use config::{Adaptation, ModelConfig, ModelKind};
+pub use config::{Adaptation, Detector, ModelConfig, ModelKind};
 pub use deltas::{BatchDeltas, LinearPath, RowDelta};
 pub use layers::{BiasFree, Dense, LstmCell};
 pub use learned_loss::{
@@ -26,7 +26,8 @@ pub use learned_loss::{
     LearnedLoss, WINDOW,
 };
 pub use org::{
-    org_class_maps, org_joint_cells, org_propagate, org_relation_matrix, OrgGraph, DETECTION_INFO,
+    detection_cells, org_class_maps, org_joint_cells, org_propagate, org_relation_matrix, OrgGraph,
+    OrgJoin, DETECTION_INFO, ORG_ACTION,
 };
 pub use scene_prior::ScenePriorGraph;
 
@@ -47,6 +48,10 @@ pub struct Policy {
     pub mha: Option<MhaEmbed>,
     /// Scene Prior's graph branch (beside the baseline's embedding).
     pub scene_prior: Option<ScenePriorGraph>,
+    /// The detector setting's relation graph (ORG and ours on ORG).
+    pub org: Option<OrgGraph>,
+    /// ORG's image, action and join layers (ORG alone; ours on ORG attends instead).
+    pub org_join: Option<OrgJoin>,
     pub lstm: LstmCell,
     pub actor: Dense,
     pub critic: Dense,
@@ -55,6 +60,41 @@ pub struct Policy {
     pub learned_loss: Option<LearnedLoss>,
     #[module(skip)]
     pub config: ModelConfig,
+}
+
+/// What a policy sees at a step: the encoder's cells [B, 49, d_v] (row-major) and, in the
+/// detector setting, the detector's rows [B, C, d_v + 6]: per detector class the appearance
+/// under its box, the box over the view's side, the confidence and the target indicator
+/// (`FeatureCache::percept`; zeros for a class not detected).
+#[derive(Clone, Debug)]
+pub struct Percept {
+    pub cells: Tensor<3>,
+    pub detections: Option<Tensor<3>>,
+}
+
+impl From<Tensor<3>> for Percept {
+    /// The cells alone, for every policy outside the detector setting.
+    fn from(cells: Tensor<3>) -> Percept {
+        Percept {
+            cells,
+            detections: None,
+        }
+    }
+}
+
+impl Percept {
+    /// The batch rows `rows` (in that order).
+    pub fn rows(&self, rows: &[usize]) -> Percept {
+        let device = self.cells.device();
+        let idx = Tensor::<1, Int>::from_data(
+            TensorData::new(rows.iter().map(|&r| r as i64).collect(), [rows.len()]),
+            &device,
+        );
+        Percept {
+            cells: self.cells.clone().select(0, idx.clone()),
+            detections: self.detections.clone().map(|d| d.select(0, idx)),
+        }
+    }
 }
 
 /// The LSTM's input: a vector per row, or ours' attended embedding (eq. 2) kept as its attention
@@ -149,6 +189,14 @@ impl Policy {
         let mut rng = Rng::derived(seed, &[0x1417]);
         let (dv, dw) = (config.feature_dim, config.word_dim);
         let [tg, ta, tm] = config.kind.terms();
+        let classes = crate::detect::detector_classes().len();
+        // Ours on ORG attends over cells that carry the C class maps beside the d_v features.
+        let cell_width = dv
+            + if config.kind == ModelKind::OursOrg {
+                classes
+            } else {
+                0
+            };
         let attention = matches!(
             config.kind,
             ModelKind::Ours
@@ -157,9 +205,10 @@ impl Policy {
                 | ModelKind::NoMemory
                 | ModelKind::Beta1
                 | ModelKind::Concat
+                | ModelKind::OursOrg
         )
         .then(|| SpatialAttention {
-            w_v: Dense::uniform(&mut rng, dv, EMBED, device),
+            w_v: Dense::uniform(&mut rng, cell_width, EMBED, device),
             w_g: tg.then(|| Dense::uniform(&mut rng, dw, EMBED, device)),
             w_a: ta.then(|| Dense::uniform(&mut rng, Action::COUNT, EMBED, device)),
             w_m: tm.then(|| Dense::uniform(&mut rng, HIDDEN, EMBED, device)),
@@ -184,6 +233,12 @@ impl Policy {
         });
         let scene_prior = (config.kind == ModelKind::ScenePrior)
             .then(|| ScenePriorGraph::new(&mut rng, dv, dw, device));
+        let org = config
+            .kind
+            .uses_detections()
+            .then(|| OrgGraph::new(&mut rng, classes, dv, device));
+        let org_join =
+            (config.kind == ModelKind::Org).then(|| OrgJoin::new(&mut rng, dv, classes, device));
         let lstm = LstmCell::new(&mut rng, config.kind.lstm_input(), device);
         let actor = Dense::normalised_columns(&mut rng, HIDDEN, Action::COUNT, 0.01, device);
         let critic = Dense::normalised_columns(&mut rng, HIDDEN, 1, 1.0, device);
@@ -196,6 +251,8 @@ impl Policy {
             baseline,
             mha,
             scene_prior,
+            org,
+            org_join,
             lstm,
             actor,
             critic,
@@ -256,11 +313,12 @@ impl Policy {
         Some((self.config.adaptation?, self.learned_loss.as_ref()?))
     }
 
-    /// One recurrent step. `features` [B, 49, d_v] (row-major cells), `words` [B, d_g].
-    /// `dropout_rng` is `Some` in training.
+    /// One recurrent step. `features`: the cells [B, 49, d_v] (row-major), with the detector's
+    /// rows in the detector setting ([`Percept`]); `words` [B, d_g]. `dropout_rng` is `Some` in
+    /// training.
     pub fn step(
         &self,
-        features: Tensor<3>,
+        features: impl Into<Percept>,
         words: Tensor<2>,
         state: &Recurrent,
         dropout_rng: Option<&mut Rng>,
@@ -272,7 +330,7 @@ impl Policy {
     /// gradient is computed once per rollout ([`InputTape`]).
     pub fn step_taped(
         &self,
-        features: Tensor<3>,
+        features: impl Into<Percept>,
         words: Tensor<2>,
         state: &Recurrent,
         dropout_rng: Option<&mut Rng>,
@@ -280,7 +338,7 @@ impl Policy {
     ) -> StepOutput {
         let path = LinearPath { tape, deltas: None };
         self.step_through(
-            features,
+            features.into(),
             words,
             state,
             Dropout::from_option(dropout_rng),
@@ -292,7 +350,7 @@ impl Policy {
     /// through the tape when there is one.
     pub fn step_adapted(
         &self,
-        features: Tensor<3>,
+        features: impl Into<Percept>,
         words: Tensor<2>,
         state: &Recurrent,
         dropout: Dropout,
@@ -303,7 +361,7 @@ impl Policy {
             tape,
             deltas: Some(deltas),
         };
-        self.step_through(features, words, state, dropout, path)
+        self.step_through(features.into(), words, state, dropout, path)
     }
 
     /// The step's attention maps alone, without the LSTM and the heads: the maps are computed
@@ -311,7 +369,7 @@ impl Policy {
     /// adapted policy's this way, at the cost of the attention only.
     pub fn attention_maps(
         &self,
-        features: Tensor<3>,
+        features: impl Into<Percept>,
         words: Tensor<2>,
         state: &Recurrent,
     ) -> AttentionMaps {
@@ -319,13 +377,13 @@ impl Policy {
             tape: None,
             deltas: None,
         };
-        self.embed(features, words, state, Dropout::Off, &mut path)
+        self.embed(features.into(), words, state, Dropout::Off, &mut path)
             .1
     }
 
     fn step_through(
         &self,
-        features: Tensor<3>,
+        features: Percept,
         words: Tensor<2>,
         state: &Recurrent,
         dropout_rng: Dropout,
@@ -351,18 +409,35 @@ impl Policy {
         }
     }
 
-    /// The LSTM's input and the step's attention maps: the attended embedding (eqs. 2–9), the
-    /// baseline's convolutional joint embedding, or the MHA ablation's.
+    /// The LSTM's input and the step's attention maps: the attended embedding (eqs. 2–9, over
+    /// cells that carry ORG's class maps for ours on ORG), the baseline's convolutional joint
+    /// embedding, ORG's, or the MHA ablation's.
     fn embed(
         &self,
-        features: Tensor<3>,
+        percept: Percept,
         words: Tensor<2>,
         state: &Recurrent,
         mut dropout_rng: Dropout,
         tape: &mut LinearPath,
     ) -> (LstmInput, AttentionMaps) {
-        let [b, _, _] = features.dims();
+        let Percept {
+            cells: features,
+            detections,
+        } = percept;
+        let [b, _, dv] = features.dims();
         let device = features.device();
+        let class_maps = self.org.as_ref().map(|graph| {
+            let rows = detections.expect("a detector-setting policy steps on the detector's rows");
+            let width = rows.dims()[2];
+            let appearance = rows.clone().narrow(2, 0, dv);
+            let info = rows.narrow(2, dv, width - dv);
+            graph.class_maps(appearance, info, tape)
+        });
+        // Ours on ORG: eq. 2's s over [v ; o], the cells and the class maps at each cell.
+        let (features, class_maps) = match class_maps {
+            Some(maps) if self.attention.is_some() => (detection_cells(features, maps), None),
+            other => (features, other),
+        };
         let (x, maps) = if let Some(att) = &self.attention {
             let cells_record = tape.tape.as_deref().map(InputTape::next_record);
             let s = att.w_v.forward_taped(features, tape);
@@ -397,12 +472,15 @@ impl Policy {
                 ))
             } else {
                 match cells_record {
-                    // Training without adapted rows: the tape keeps x factored by cell.
-                    Some(cells_record) if tape.deltas.is_none() => LstmInput::Attended {
-                        p: p.clone(),
-                        s,
-                        cells_record,
-                    },
+                    // Training without adapted rows: the tape keeps x factored by cell, and
+                    // defers s's gradient to W_v alone, so not where s hangs off the graph.
+                    Some(cells_record) if tape.deltas.is_none() && self.org.is_none() => {
+                        LstmInput::Attended {
+                            p: p.clone(),
+                            s,
+                            cells_record,
+                        }
+                    }
                     _ => LstmInput::Flat(attended_embedding(p.clone(), s)),
                 }
             };
@@ -441,6 +519,27 @@ impl Policy {
             let uniform = Tensor::ones([b, CELLS], &device) / CELLS as f32;
             (
                 x,
+                AttentionMaps {
+                    p: uniform.clone(),
+                    p_g: uniform.clone(),
+                    p_a: uniform.clone(),
+                    p_m: uniform,
+                    beta: Tensor::zeros([b, 3], &device),
+                },
+            )
+        } else if let (Some(org), Some(maps)) = (&self.org_join, class_maps) {
+            // ORG step 4: the image's and the action's embeddings joined with the class maps.
+            let v = dropout(
+                relu(org.image.forward_taped(features, tape)),
+                &mut dropout_rng,
+            );
+            let a = relu(org.action.forward_taped(state.prev_probs.clone(), tape));
+            let joint = org_joint_cells(v, maps, a);
+            let x = dropout(relu(org.join.forward_taped(joint, tape)), &mut dropout_rng)
+                .reshape([b, CELLS * EMBED]);
+            let uniform = Tensor::ones([b, CELLS], &device) / CELLS as f32;
+            (
+                LstmInput::Flat(x),
                 AttentionMaps {
                     p: uniform.clone(),
                     p_g: uniform.clone(),
@@ -600,10 +699,67 @@ mod tests {
         Policy::new(ModelConfig::new(kind, DV, DW), 3, device)
     }
 
+    /// What `kind` sees in `b` views: random cells, and for a detector-setting kind random
+    /// detector rows (appearance, box and confidence in [0, 1], the indicator one-hot on a
+    /// class of each row's own).
+    fn seen(kind: ModelKind, b: usize, seed: u64, device: &Device) -> Percept {
+        let cells = random([b, CELLS, DV], seed, device);
+        if !kind.uses_detections() {
+            return cells.into();
+        }
+        let c = crate::detect::detector_classes().len();
+        let mut rng = Rng::new(seed ^ 0xde7ec7);
+        let mut v = Vec::with_capacity(b * c * (DV + DETECTION_INFO));
+        for row in 0..b {
+            for class in 0..c {
+                v.extend((0..DV).map(|_| rng.range(-1.0, 1.0)));
+                v.extend((0..DETECTION_INFO - 1).map(|_| rng.range(0.0, 1.0)));
+                v.push(if class == (7 * row + 3) % c { 1.0 } else { 0.0 });
+            }
+        }
+        Percept {
+            cells,
+            detections: Some(Tensor::from_data(
+                TensorData::new(v, [b, c, DV + DETECTION_INFO]),
+                device,
+            )),
+        }
+    }
+
+    /// Both detector-setting policies act on the detections; ORG knows its target by the
+    /// indicator alone (its word vector changes nothing), ours on ORG by its word vector too.
+    #[test]
+    fn the_detections_steer_the_detector_policies_and_org_ignores_the_word() {
+        let d = device();
+        for kind in [ModelKind::Org, ModelKind::OursOrg] {
+            let p = policy(kind, &d);
+            let st = warm_state(&p, 2, &d);
+            let views = seen(kind, 2, 60, &d);
+            let words = random2([2, DW], 61, &d);
+            let base = vec2(p.step(views.clone(), words.clone(), &st, None).logits);
+            let other = Percept {
+                cells: views.cells.clone(),
+                detections: seen(kind, 2, 62, &d).detections,
+            };
+            let moved = vec2(p.step(other, words.clone(), &st, None).logits);
+            assert_ne!(
+                moved,
+                base,
+                "{}: the detections change nothing",
+                kind.name()
+            );
+            let reworded = vec2(p.step(views, random2([2, DW], 63, &d), &st, None).logits);
+            match kind {
+                ModelKind::Org => assert_eq!(reworded, base, "ORG read the word vector"),
+                _ => assert_ne!(reworded, base, "ours on ORG ignores its word vector"),
+            }
+        }
+    }
+
     /// A state after one step, so h and u_a are not zero.
     fn warm_state(p: &Policy, b: usize, device: &Device) -> Recurrent {
         let out = p.step(
-            random([b, CELLS, DV], 1, device),
+            seen(p.config.kind, b, 1, device),
             random2([b, DW], 2, device),
             &Recurrent::zeros(b, device),
             None,
@@ -624,7 +780,7 @@ mod tests {
         for kind in ModelKind::ALL {
             let p = policy(kind, &d);
             let st = warm_state(&p, 4, &d);
-            let feats = random([4, CELLS, DV], 5, &d);
+            let feats = seen(kind, 4, 5, &d);
             let words = random2([4, DW], 6, &d);
             let whole = p.step(feats.clone(), words.clone(), &st, None);
             let idx = Tensor::<1, Int>::from_data(
@@ -632,7 +788,7 @@ mod tests {
                 &d,
             );
             let part = p.step(
-                feats.select(0, idx.clone()),
+                feats.rows(&rows),
                 words.select(0, idx),
                 &st.rows(&rows),
                 None,
@@ -661,12 +817,7 @@ mod tests {
         for kind in ModelKind::ALL {
             let p = policy(kind, &d);
             let st = warm_state(&p, 3, &d);
-            let out = p.step(
-                random([3, CELLS, DV], 4, &d),
-                random2([3, DW], 5, &d),
-                &st,
-                None,
-            );
+            let out = p.step(seen(kind, 3, 4, &d), random2([3, DW], 5, &d), &st, None);
             for (name, m) in [
                 ("p", out.maps.p),
                 ("p_g", out.maps.p_g),
@@ -694,7 +845,7 @@ mod tests {
         for kind in ModelKind::ALL {
             let p = policy(kind, &d);
             let st = warm_state(&p, 3, &d);
-            let (f, w) = (random([3, CELLS, DV], 4, &d), random2([3, DW], 5, &d));
+            let (f, w) = (seen(kind, 3, 4, &d), random2([3, DW], 5, &d));
             let step = p.step(f.clone(), w.clone(), &st, None).maps;
             let alone = p.attention_maps(f, w, &st);
             for (a, b) in [
@@ -891,7 +1042,7 @@ mod tests {
             let mut loss: Option<Tensor<1>> = None;
             for t in 0..3 {
                 let out = p.step(
-                    random([2, CELLS, DV], 10 + t, &d),
+                    seen(kind, 2, 10 + t, &d),
                     random2([2, DW], 20, &d),
                     &st,
                     Some(&mut rng),
@@ -950,7 +1101,7 @@ mod tests {
             let w: Vec<f32> = live.iter().map(|&r| weights[r]).collect();
             let w = Tensor::<2>::from_data(TensorData::new(w, [b, 1]), d);
             let out = p.step_taped(
-                random([b, CELLS, DV], 40 + t, d),
+                seen(p.config.kind, b, 40 + t, d),
                 random2([b, DW], 50, d),
                 &st,
                 Some(&mut rng),
@@ -1044,6 +1195,8 @@ mod tests {
             ModelKind::NoTarget,
             ModelKind::NoMemory,
             ModelKind::Baseline,
+            ModelKind::Org,
+            ModelKind::OursOrg,
         ] {
             let p = policy(kind, &d);
             let plain = plain_gradients(&p, rollout_loss(&p, &d, [1.0; 3], true, None));
@@ -1071,6 +1224,8 @@ mod tests {
             ModelKind::Baseline,
             ModelKind::Mha,
             ModelKind::ScenePrior,
+            ModelKind::Org,
+            ModelKind::OursOrg,
         ] {
             let p = policy(kind, &d);
             let mut tape = InputTape::default();
@@ -1101,6 +1256,7 @@ mod tests {
             ModelKind::Baseline,
             ModelKind::Mha,
             ModelKind::ScenePrior,
+            ModelKind::OursOrg,
         ] {
             let p = policy(kind, &d);
             let bytes = crate::artifacts::module_bytes(p.clone());
@@ -1112,18 +1268,8 @@ mod tests {
                 .unwrap();
             let st = warm_state(&p, 2, &d);
             let (a, b) = (
-                p.step(
-                    random([2, CELLS, DV], 30, &d),
-                    random2([2, DW], 31, &d),
-                    &st,
-                    None,
-                ),
-                q.step(
-                    random([2, CELLS, DV], 30, &d),
-                    random2([2, DW], 31, &d),
-                    &st,
-                    None,
-                ),
+                p.step(seen(kind, 2, 30, &d), random2([2, DW], 31, &d), &st, None),
+                q.step(seen(kind, 2, 30, &d), random2([2, DW], 31, &d), &st, None),
             );
             let bits = |t: Tensor<2>| vec2(t).iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
             assert_eq!(bits(a.logits), bits(b.logits), "{}", kind.name());
@@ -1140,5 +1286,23 @@ mod tests {
         assert!(count(ModelKind::Ours) > 7_473_152);
         assert!(count(ModelKind::Concat) > 2 * count(ModelKind::Ours));
         assert!(count(ModelKind::Mha) < count(ModelKind::Ours) / 2);
+        // ORG's graph over the C detector classes of d_v-wide appearance: Linear(6 → C), 4 × Linear(C →
+        // C), Linear(d_v + 6 → 128), Linear(128 → 49); its own layers Linear(d_v → 64),
+        // Linear(6 → 10) and Linear(64 + C + 10 → 64); ours on ORG widens W_v by C rows.
+        let c = crate::detect::detector_classes().len();
+        let linear = |i: usize, o: usize| i * o + o;
+        let graph =
+            linear(6, c) + 4 * linear(c, c) + linear(DV + DETECTION_INFO, 128) + linear(128, CELLS);
+        let core = count(ModelKind::Baseline)
+            - policy(ModelKind::Baseline, &d)
+                .baseline
+                .unwrap()
+                .num_params();
+        let org_own = linear(DV, 64) + linear(6, 10) + linear(64 + c + 10, 64);
+        assert_eq!(count(ModelKind::Org), core + graph + org_own);
+        assert_eq!(
+            count(ModelKind::OursOrg),
+            count(ModelKind::Ours) + graph + c * 64
+        );
     }
 }

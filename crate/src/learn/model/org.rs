@@ -17,6 +17,8 @@ pub const DETECTION_INFO: usize = 6;
 pub const NODE_HIDDEN: usize = 128;
 /// Linear layers C → C after the first relation layer (Du et al.: four).
 pub const RELATION_LAYERS: usize = 4;
+/// Width of ORG's action embedding, repeated over the cells (Du et al.: 10).
+pub const ORG_ACTION: usize = 10;
 
 /// The graph's parameters, for `classes` detector classes with `appearance`-wide features.
 #[derive(Module, Debug)]
@@ -54,6 +56,32 @@ impl OrgGraph {
         let relation = org_relation_matrix(info.clone(), &self.relation_in, &self.relation, path);
         let propagated = org_propagate(appearance, relation);
         org_class_maps(propagated, info, &self.node_hidden, &self.node_map, path)
+    }
+}
+
+/// ORG's own layers beside the graph (Du et al.'s `GraphModel`): the image's 1 × 1 conv
+/// (d_v → 64), the previous action's embedding (6 → 10) and the join's 1 × 1 conv
+/// (64 + C + 10 → 64), whose 49 × 64 output is the LSTM's input.
+#[derive(Module, Debug)]
+pub struct OrgJoin {
+    pub image: Dense,
+    pub action: Dense,
+    pub join: Dense,
+}
+
+impl OrgJoin {
+    /// SAVN's initialisation, for `classes` detector classes over `feature_dim`-wide cells.
+    pub fn new(rng: &mut Rng, feature_dim: usize, classes: usize, device: &Device) -> OrgJoin {
+        OrgJoin {
+            image: Dense::uniform(rng, feature_dim, super::EMBED, device),
+            action: Dense::uniform(rng, crate::rules::Action::COUNT, ORG_ACTION, device),
+            join: Dense::uniform(
+                rng,
+                super::EMBED + classes + ORG_ACTION,
+                super::EMBED,
+                device,
+            ),
+        }
     }
 }
 
@@ -98,6 +126,13 @@ pub fn org_class_maps(
 pub fn org_joint_cells(image: Tensor<3>, maps: Tensor<3>, action: Tensor<2>) -> Tensor<3> {
     let action = action.unsqueeze_dim::<3>(1).repeat_dim(1, CELLS);
     Tensor::cat(vec![image, maps, action], 2)
+}
+
+/// Ours on ORG's per-cell input [v_ij ; o_ij] (docs/TRAINING.md, "Ours on ORG"): the encoder's
+/// cells [B, 49, d_v] beside the class maps' values at each cell [B, 49, C], so that eq. 2's
+/// s = W_v · [v ; o] carries detection channels the attention can select.
+pub fn detection_cells(cells: Tensor<3>, maps: Tensor<3>) -> Tensor<3> {
+    Tensor::cat(vec![cells, maps], 2)
 }
 
 #[cfg(test)]
