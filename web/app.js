@@ -471,11 +471,13 @@ function drawPanel(p) {
   } else if (p.agent !== 'human' && p.agent !== 'random' && p.agent !== 'oracle' && p.views.length > 1 && !last) {
     p.range.textContent = `${p.agent} has no spatial attention`;
   }
+  drawDetections(ctx, v);
   drawProbs(p, v);
   drawBeta(p);
   const left = v.remaining == null ? '' : ` · ${v.remaining} optimal action${v.remaining === 1 ? '' : 's'} left`;
   const steps = `step ${v.step} / ${v.cap} · L = ${v.L}${left}`;
-  const seen = v.target_visible ? ' · target visible' : '';
+  const seen = (v.target_visible ? ' · target visible' : '') +
+    (v.detections ? ` · ${v.detections.length} detection${v.detections.length === 1 ? '' : 's'}${v.detections.some((d) => d.target) ? ', the target among them' : ''}` : '');
   let out = `${steps}${seen}`;
   if (v.action) out += ` · last action ${v.action}${v.action_ok ? '' : ' (blocked)'}`;
   if (v.adaptation) {
@@ -487,6 +489,22 @@ function drawPanel(p) {
     out += `<br><span class="${v.success ? 'ok' : 'fail'}">${v.success ? 'Success' : 'Failure'}</span> · P = ${v.step} · L = ${v.L} · SPL = ${(100 * v.spl).toFixed(1)}%`;
   }
   p.result.innerHTML = out;
+}
+
+// A detector-setting agent's detections in its view (what its next step reads): the target's
+// box in green, the others white, each with its class and confidence.
+function drawDetections(ctx, v) {
+  for (const d of v.detections ?? []) {
+    const [x1, y1, x2, y2] = d.bbox.map((t) => t * VIEW);
+    ctx.save();
+    ctx.strokeStyle = d.target ? '#2ecc40' : 'rgba(255, 255, 255, 0.85)';
+    ctx.fillStyle = ctx.strokeStyle;
+    ctx.lineWidth = d.target ? 3 : 1.5;
+    ctx.strokeRect(x1, y1, x2 - x1, y2 - y1);
+    ctx.font = '11px sans-serif';
+    ctx.fillText(`${d.class} ${d.confidence.toFixed(2)}`, x1 + 2, Math.max(11, y1 - 3));
+    ctx.restore();
+  }
 }
 
 function drawProbs(p, v) {
