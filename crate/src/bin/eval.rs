@@ -112,6 +112,11 @@ struct EpisodeArgs {
     /// by default an adaptive policy adapts every episode as in training).
     #[arg(long)]
     no_adapt: bool,
+    /// Tell a model another class than its target: each class's word vector is the next
+    /// class's in catalogue order (success is still judged on the true target). A control for
+    /// what the target's word vector earns; ORG, which reads no word vector, is unchanged.
+    #[arg(long)]
+    told_wrong_class: bool,
     /// Split whose fixed episodes (or scenes, with --sample) are used: val, test, or zeroshot
     /// (250 episodes in the test scenes whose targets are never training targets).
     #[arg(long, default_value = "test", value_parser = ["val", "test", "zeroshot"])]
@@ -546,6 +551,12 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
         let mut lookup = |id: SceneId| worlds[&id].clone();
         set.verify(&mut lookup)?;
     }
+    if args.told_wrong_class && args.agent != "model" {
+        return Err(format!(
+            "--told-wrong-class tells a model another target; '{}' reads none",
+            args.agent
+        ));
+    }
     let bar = progress(set.episodes.len(), "episodes");
     let mut agent_name = args.agent.clone();
     // The detector a detector-setting policy reads, for the share of its views that show the
@@ -557,6 +568,12 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
         agent_name = name;
         detector = policy.config.detector;
         let words = spatial_nav::words::WordVectors::builtin();
+        let words = if args.told_wrong_class {
+            agent_name += " (told the next class)";
+            words.shifted_by_one_class()
+        } else {
+            words
+        };
         let mut cache = spatial_nav::rollout::FeatureCache::new(encoder, device.clone());
         spatial_nav::rollout::run_policy_episodes(
             &policy,

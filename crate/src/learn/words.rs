@@ -200,6 +200,19 @@ impl WordVectors {
     pub fn id(&self) -> &str {
         &self.id
     }
+
+    /// The same table with every class given the next class's vector in catalogue order (the
+    /// last the first's): an agent told its target through it is always told another class.
+    /// A control for how much of an agent's Success its target's word vector earns.
+    pub fn shifted_by_one_class(&self) -> WordVectors {
+        let mut by_class = self.by_class.clone();
+        by_class.rotate_left(1);
+        WordVectors {
+            id: self.id.clone(),
+            dim: self.dim,
+            by_class,
+        }
+    }
 }
 
 #[cfg(all(test, not(target_arch = "wasm32")))]
@@ -212,6 +225,26 @@ mod tests {
         let na: f32 = a.iter().map(|x| x * x).sum::<f32>().sqrt();
         let nb: f32 = b.iter().map(|x| x * x).sum::<f32>().sqrt();
         dot / (na * nb)
+    }
+
+    /// The control table tells every class the next one's vector: never its own, each
+    /// vector once.
+    #[test]
+    fn the_shifted_table_tells_each_class_the_next_ones_vector() {
+        let wv = WordVectors::builtin();
+        let shifted = wv.shifted_by_one_class();
+        let all = ObjectClass::ALL;
+        assert!(all.iter().enumerate().all(|(i, c)| c.id() == i));
+        for (i, &c) in all.iter().enumerate() {
+            let next = all[(i + 1) % all.len()];
+            assert_eq!(shifted.vector(c), wv.vector(next), "{}", c.name());
+            assert!(
+                cosine(shifted.vector(c), wv.vector(c)) < 0.999,
+                "{}",
+                c.name()
+            );
+        }
+        assert_eq!((shifted.id(), shifted.dim()), (wv.id(), wv.dim()));
     }
 
     #[test]
