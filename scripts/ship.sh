@@ -1,17 +1,21 @@
 #!/usr/bin/env bash
-# Ships trained agents to the page: copies one frozen encoder and three policies into
-# web/weights/ (ours, ours-adaptive and the baseline), writes their int8 copies (eval quantise),
+# Ships trained agents to the page: copies one frozen encoder and three policies' manifests into
+# web/weights/ (ours, ours-adaptive and the baseline), links each policy's f32 weights where they
+# were published (web/weights/NAME.bpk is a relative symlink into docs/results/, so a ship adds
+# no second 30 MB copy to the repository), writes their int8 copies (eval quantise),
 # scores all six on the 1000 test episodes into docs/results/shipped/ and the three f32 ones on
 # the 250 zero-shot episodes into docs/results/zeroshot/shipped-*, and rewrites the fixtures
 # the page's Node test compares against (the first 50 episodes of ours' and ours-adaptive-int8's
 # native traces). A policy trained on another encoder than ENCODER is refused.
 #
-#   ENCODER=runs/encoder-v4 OURS=runs/reproduce-v4/ours-s2/weights/ours \
-#   ADAPTIVE=runs/reproduce-v4/ours-adaptive-s2/weights/ours-adaptive \
-#   BASELINE=runs/reproduce-v4/baseline-s2/weights/baseline scripts/ship.sh
+#   ENCODER=runs/encoder-v4 OURS=docs/results/reproduce-v4/ours-s3/weights/ours \
+#   ADAPTIVE=docs/results/reproduce-v4/ours-adaptive-s3/weights/ours-adaptive \
+#   BASELINE=docs/results/reproduce-v4/baseline-s3/weights/baseline scripts/ship.sh
 #
-# Each policy is named by its path without the extension (NAME.json + NAME.bpk). Commit what it
-# writes in one commit: every ship rewrites ~115 MB of weights.
+# Each policy is named by its path without the extension (NAME.json + NAME.bpk); its .bpk must
+# be a committed file under docs/results/ (scripts/reproduce.sh publishes the page's systems'
+# weights there). Commit what it writes in one commit: every ship rewrites the three int8 copies
+# (~23 MB) and the encoder (1 MB).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 fail() { echo "ship.sh: $*" >&2; exit 1; }
@@ -28,6 +32,10 @@ encoder_sha=$(field "$ENCODER/encoder.json" sha256)
 for pair in "ours:$OURS" "ours-adaptive:$ADAPTIVE" "baseline:$BASELINE"; do
   want=${pair%%:*} path=${pair#*:}
   for f in "$path.json" "$path.bpk"; do [ -s "$f" ] || fail "$f is missing"; done
+  case $(realpath --relative-to=. "$path.bpk") in
+    docs/results/*) ;;
+    *) fail "$path.bpk is not under docs/results/: publish it there first (scripts/reproduce.sh PUBLISH_WEIGHTS), so the page links a committed file" ;;
+  esac
   got=$(model_name "$path.json")
   [ "$got" = "$want" ] || fail "$path.json is a '$got' policy, not '$want'"
   [ "$(field "$path.json" encoder_sha256)" = "$encoder_sha" ] ||
@@ -45,10 +53,11 @@ cp "$ENCODER/encoder.json" "$ENCODER/encoder.bpk" "$stage/"
 for pair in "ours-adaptive:$ADAPTIVE" "ours:$OURS" "baseline:$BASELINE"; do
   name=${pair%%:*} path=${pair#*:}
   cp "$path.json" "$stage/$name.json"
-  cp "$path.bpk" "$stage/$name.bpk"
+  ln -s "$(realpath --relative-to="$out" "$path.bpk")" "$stage/$name.bpk"
 done
 rm -f "$out"/*.bpk "$out"/*.json
 mv "$stage"/* "$out/"
+for name in ours-adaptive ours baseline; do [ -s "$out/$name.bpk" ] || fail "$out/$name.bpk does not resolve"; done
 echo '{"policies":["ours-adaptive","ours","baseline"]}' > "$out/index.json"
 for name in ours-adaptive ours baseline; do "$eval_bin" quantise "$out/$name.json"; done
 

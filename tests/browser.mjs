@@ -151,7 +151,7 @@ try {
   // The adaptive agent: it adapts as it plays, and its attention shows with θ_k or with θ_0.
   {
     await page.selectOption('#agent-a', 'ours-adaptive');
-    await page.fill('#episode-index', process.env.ADAPTIVE_EPISODE || '156');
+    await page.fill('#episode-index', process.env.ADAPTIVE_EPISODE || '118');
     await playToEnd(page);
     const d = await page.evaluate(() => window.spatialNav.panels[0].views);
     const inner = d.filter((v) => v.adaptation?.inner_step).length;
