@@ -422,6 +422,30 @@ mod tests {
         LiveRun::new(world.clone(), ep.clone(), driver, episode_seed(0, k)).unwrap()
     }
 
+    /// Fixed episode `k` played live by `policy` (batch 1, step by step), checked to take the
+    /// batched evaluator's actions (`batched`); each step's view.
+    #[allow(clippy::too_many_arguments)]
+    fn replay_live(
+        policy: &Policy,
+        ep: &Episode,
+        k: usize,
+        worlds: &HashMap<SceneId, Arc<World>>,
+        cache: &mut FeatureCache,
+        words: &WordVectors,
+        device: &Device,
+        batched: &[(crate::metrics::Outcome, Vec<Action>)],
+    ) -> Vec<StepView> {
+        let mut run = policy_run(&worlds[&ep.scene], ep, k, device);
+        let mut views = Vec::new();
+        while !run.done() {
+            views.push(run.step(Some((policy, &mut *cache)), words, None).unwrap());
+        }
+        let live: Vec<&str> = views.iter().map(|v| v.action).collect();
+        let names: Vec<&str> = batched[k].1.iter().map(|a| a.name()).collect();
+        assert_eq!(live, names, "episode {k} ({})", ep.scene);
+        views
+    }
+
     /// Evaluation is deterministic: the shipped adaptive policy, adapting, twice over the same
     /// episodes (each time with a fresh feature cache) takes the same actions, bit for bit in
     /// its outcomes.
@@ -496,15 +520,15 @@ mod tests {
         );
         let mut steps = 0;
         for (k, ep) in episodes.iter().enumerate() {
-            let mut run = policy_run(&worlds[&ep.scene], ep, k, &device);
-            let mut live = Vec::new();
-            while !run.done() {
-                let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();
+            let views = replay_live(
+                &policy, ep, k, &worlds, &mut cache, &words, &device, &batched,
+            );
+            steps += views.len();
+            for v in views {
                 assert!(
                     !v.encoded,
                     "the evaluator has encoded every view of its episodes"
                 );
-                live.push(v.action);
                 assert!(v.detections.is_none(), "ours reads no detections");
                 let maps = v.maps.expect("a policy step has maps");
                 for m in [&maps.p, &maps.p_g, &maps.p_a, &maps.p_m] {
@@ -515,9 +539,6 @@ mod tests {
                     );
                 }
             }
-            let names: Vec<&str> = batched[k].1.iter().map(|a| a.name()).collect();
-            assert_eq!(live, names, "episode {k} ({})", ep.scene);
-            steps += live.len();
         }
         assert!(steps > 100, "only {steps} steps compared");
     }
@@ -551,16 +572,15 @@ mod tests {
         let (mut shown, mut targets) = (0, 0);
         let mut frame = Frame::default();
         for (k, ep) in episodes.iter().enumerate() {
-            let mut run = policy_run(&worlds[&ep.scene], ep, k, &device);
-            let mut live = Vec::new();
-            while !run.done() {
-                let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();
-                live.push(v.action);
+            let views = replay_live(
+                &policy, ep, k, &worlds, &mut cache, &words, &device, &batched,
+            );
+            for v in views {
                 let boxes = v
                     .detections
                     .expect("a detector policy's step has detections");
                 let scene = &worlds[&ep.scene].scene;
-                let want = view_detections(scene, run.pose(), Detector::Degraded, &mut frame);
+                let want = view_detections(scene, v.pose, Detector::Degraded, &mut frame);
                 assert_eq!(boxes.len(), want.len());
                 for (b, d) in boxes.iter().zip(&want) {
                     assert_eq!(b.class, d.class.name());
@@ -570,8 +590,6 @@ mod tests {
                 }
                 shown += boxes.len();
             }
-            let names: Vec<&str> = batched[k].1.iter().map(|a| a.name()).collect();
-            assert_eq!(live, names, "episode {k} ({})", ep.scene);
         }
         assert!(
             shown > 0 && targets > 0,
@@ -623,11 +641,10 @@ mod tests {
         let mut inner_steps = 0;
         let mut theta0_differs = false;
         for (k, ep) in episodes.iter().enumerate() {
-            let mut run = policy_run(&worlds[&ep.scene], ep, k, &device);
-            let mut live = Vec::new();
-            while !run.done() {
-                let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();
-                live.push(v.action);
+            let views = replay_live(
+                &policy, ep, k, &worlds, &mut cache, &words, &device, &batched,
+            );
+            for v in views {
                 let a = v
                     .adaptation
                     .expect("an adaptive policy reports its adaptation");
@@ -648,8 +665,6 @@ mod tests {
                     theta0_differs |= m0.p.iter().zip(&mk.p).any(|(x, y)| (x - y).abs() > 1e-6);
                 }
             }
-            let names: Vec<&str> = batched[k].1.iter().map(|a| a.name()).collect();
-            assert_eq!(live, names, "episode {k} ({})", ep.scene);
         }
         assert!(inner_steps > 0, "no episode lasted 6 steps");
         assert!(theta0_differs, "θ_k's attention never differed from θ_0's");

@@ -85,16 +85,20 @@ impl From<Tensor<3>> for Percept {
 impl Percept {
     /// The batch rows `rows` (in that order).
     pub fn rows(&self, rows: &[usize]) -> Percept {
-        let device = self.cells.device();
-        let idx = Tensor::<1, Int>::from_data(
-            TensorData::new(rows.iter().map(|&r| r as i64).collect(), [rows.len()]),
-            &device,
-        );
+        let idx = row_index(rows, &self.cells.device());
         Percept {
             cells: self.cells.clone().select(0, idx.clone()),
             detections: self.detections.clone().map(|d| d.select(0, idx)),
         }
     }
+}
+
+/// The batch rows `rows` as an index tensor for `select`.
+fn row_index(rows: &[usize], device: &Device) -> Tensor<1, Int> {
+    Tensor::from_data(
+        TensorData::new(rows.iter().map(|&r| r as i64).collect(), [rows.len()]),
+        device,
+    )
 }
 
 /// The LSTM's input: a vector per row, or ours' attended embedding (eq. 2) kept as its attention
@@ -151,11 +155,7 @@ impl Recurrent {
 
     /// The state of the batch rows `rows` (in that order), e.g. the episodes still running.
     pub fn rows(&self, rows: &[usize]) -> Recurrent {
-        let device = self.h.device();
-        let idx = Tensor::<1, Int>::from_data(
-            TensorData::new(rows.iter().map(|&r| r as i64).collect(), [rows.len()]),
-            &device,
-        );
+        let idx = row_index(rows, &self.h.device());
         Recurrent {
             h: self.h.clone().select(0, idx.clone()),
             c: self.c.clone().select(0, idx.clone()),
