@@ -50,6 +50,13 @@ stage=target/ship-stage
 rm -rf "$stage"
 mkdir -p "$stage"
 cp "$ENCODER/encoder.json" "$ENCODER/encoder.bpk" "$stage/"
+# The detector setting's agent (ours-org-int8, shipped by hand beside these: README) stays when
+# it was trained on this encoder; it is listed last.
+extra=()
+if [ -s "$out/ours-org-int8.json" ] && [ "$(field "$out/ours-org-int8.json" encoder_sha256)" = "$encoder_sha" ]; then
+  cp "$out/ours-org-int8.json" "$out/ours-org-int8.bpk" "$stage/"
+  extra=(ours-org-int8)
+fi
 for pair in "ours-adaptive:$ADAPTIVE" "ours:$OURS" "baseline:$BASELINE"; do
   name=${pair%%:*} path=${pair#*:}
   cp "$path.json" "$stage/$name.json"
@@ -60,11 +67,15 @@ mv "$stage"/* "$out/"
 for name in ours-adaptive ours baseline; do [ -s "$out/$name.bpk" ] || fail "$out/$name.bpk does not resolve"; done
 echo '{"policies":["ours-adaptive","ours","baseline"]}' > "$out/index.json"
 for name in ours-adaptive ours baseline; do "$eval_bin" quantise "$out/$name.json"; done
+for name in "${extra[@]}"; do
+  node -e 'const f = process.argv[1], i = require(f); i.policies.push(process.argv[2]); require("fs").writeFileSync(f, JSON.stringify(i) + "\n")' \
+    "$PWD/$out/index.json" "$name"
+done
 
 reports=docs/results/shipped
 mkdir -p "$reports" crate/tests/fixtures
 rm -f "$reports"/*
-for name in ours-adaptive ours baseline ours-adaptive-int8 ours-int8 baseline-int8; do
+for name in ours-adaptive ours baseline ours-adaptive-int8 ours-int8 baseline-int8 "${extra[@]}"; do
   trace=target/ship-$name-trace.jsonl
   "$eval_bin" --agent model --weights "$out/$name.json" --split test --trace "$trace" \
     --json "$reports/${name}_test.json" > "$reports/${name}_test.md"

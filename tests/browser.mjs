@@ -173,6 +173,21 @@ try {
     await page.selectOption('#agent-a', 'ours');
   }
 
+  // A detector-setting agent, when one is shipped: its detections over its view, with its
+  // attention over the cells.
+  if (await page.evaluate(() => window.spatialNav.policies.some((p) => p.name === 'ours-org-int8'))) {
+    await page.selectOption('#agent-a', 'ours-org-int8');
+    await page.fill('#episode-index', process.env.DETECTOR_EPISODE || '118');
+    await playToEnd(page);
+    const d = await page.evaluate(() => window.spatialNav.panels[0].views);
+    check(d.length > 1 && d.slice(1).every((v) => Array.isArray(v.detections) && v.maps),
+      `ours-org-int8 reports its detections and its attention at every step (${d.length - 1} steps)`);
+    check(d.some((v) => (v.detections ?? []).some((b) => b.target)), 'the target is among its detections at some step');
+    check(await canvasColours(page, '#panel-a .view') > 50, 'the detector agent\'s view is drawn');
+    await page.screenshot({ path: join(shots, 'detector.png'), fullPage: true });
+    await page.selectOption('#agent-a', 'ours');
+  }
+
   // Human play: keys move the agent.
   await page.selectOption('#agent-a', 'human');
   await page.click('#start');
