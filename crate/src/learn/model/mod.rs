@@ -183,6 +183,21 @@ pub struct AttentionMaps {
     pub beta: Tensor<2>,
 }
 
+impl AttentionMaps {
+    /// The placeholder of a policy without spatial attention (the baseline, Scene Prior, ORG):
+    /// every map uniform over the cells, β zero.
+    pub fn uniform(batch: usize, device: &Device) -> AttentionMaps {
+        let uniform = Tensor::ones([batch, CELLS], device) / CELLS as f32;
+        AttentionMaps {
+            p: uniform.clone(),
+            p_g: uniform.clone(),
+            p_a: uniform.clone(),
+            p_m: uniform,
+            beta: Tensor::zeros([batch, 3], device),
+        }
+    }
+}
+
 impl Policy {
     /// A freshly initialised policy (SAVN's initialisation), deterministic from `seed`.
     pub fn new(config: ModelConfig, seed: u64, device: &Device) -> Policy {
@@ -516,17 +531,7 @@ impl Policy {
                 Some(graph) => Tensor::cat(vec![x, graph.embed(graph_features, tape)], 1),
                 None => x,
             });
-            let uniform = Tensor::ones([b, CELLS], &device) / CELLS as f32;
-            (
-                x,
-                AttentionMaps {
-                    p: uniform.clone(),
-                    p_g: uniform.clone(),
-                    p_a: uniform.clone(),
-                    p_m: uniform,
-                    beta: Tensor::zeros([b, 3], &device),
-                },
-            )
+            (x, AttentionMaps::uniform(b, &device))
         } else if let (Some(org), Some(maps)) = (&self.org_join, class_maps) {
             // ORG step 4: the image's and the action's embeddings joined with the class maps.
             let v = dropout(
@@ -537,17 +542,7 @@ impl Policy {
             let joint = org_joint_cells(v, maps, a);
             let x = dropout(relu(org.join.forward_taped(joint, tape)), &mut dropout_rng)
                 .reshape([b, CELLS * EMBED]);
-            let uniform = Tensor::ones([b, CELLS], &device) / CELLS as f32;
-            (
-                LstmInput::Flat(x),
-                AttentionMaps {
-                    p: uniform.clone(),
-                    p_g: uniform.clone(),
-                    p_a: uniform.clone(),
-                    p_m: uniform,
-                    beta: Tensor::zeros([b, 3], &device),
-                },
-            )
+            (LstmInput::Flat(x), AttentionMaps::uniform(b, &device))
         } else {
             let mha = self.mha.as_ref().expect("one embedding per policy");
             let (x, maps) = self.mha_embed(mha, features, words, state, dropout_rng, tape);
