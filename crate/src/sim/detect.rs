@@ -301,9 +301,20 @@ pub fn view_detections(
     detector: Detector,
     frame: &mut Frame,
 ) -> Vec<Detection> {
+    pose_detections(scene, pose, &detector.noise(), DETECTOR_SEED, frame)
+}
+
+/// A pose's detections under `noise`: its instance buffer rendered into `frame`, degraded from
+/// the pose's own stream under `seed` ([`pose_stream`]).
+pub fn pose_detections(
+    scene: &Scene,
+    pose: Pose,
+    noise: &DetectorNoise,
+    seed: u64,
+    frame: &mut Frame,
+) -> Vec<Detection> {
     render_instances(scene, pose, frame);
-    let stream = pose_stream(DETECTOR_SEED, scene.id, pose);
-    detections_in(scene, frame, &detector.noise(), stream)
+    detections_in(scene, frame, noise, pose_stream(seed, scene.id, pose))
 }
 
 /// Along an episode's path (its start, then each action's move), the views in which
@@ -373,10 +384,9 @@ impl DetectionCache {
     /// The detections of `pose` in `scene`.
     pub fn get(&mut self, scene: &Scene, pose: Pose) -> &[Detection] {
         let (noise, seed, frame) = (&self.noise, self.seed, &mut self.frame);
-        self.by_pose.entry((scene.id, pose)).or_insert_with(|| {
-            render_instances(scene, pose, frame);
-            detections_in(scene, frame, noise, pose_stream(seed, scene.id, pose))
-        })
+        self.by_pose
+            .entry((scene.id, pose))
+            .or_insert_with(|| pose_detections(scene, pose, noise, seed, frame))
     }
 
     /// Poses cached so far.
