@@ -757,6 +757,20 @@ mod tests {
             2 * states.len(),
             "detected once per state and detector"
         );
+        // Asked first, on a cache that has encoded nothing, the rows are the same: the missing
+        // states' cells are encoded on the way (in one batch).
+        let mut fresh = FeatureCache::new(shipped_encoder(&device), device.clone());
+        let percept = to_vec(
+            cache
+                .percept(&reqs, &targets, Some(Detector::Degraded), &device)
+                .detections
+                .unwrap(),
+        );
+        let direct = fresh.detector_rows(&reqs, Detector::Degraded);
+        for (k, row) in direct.chunks(width).enumerate() {
+            assert_eq!(row, &percept[k * (width + 1)..][..width]);
+        }
+        assert_eq!(direct.len(), reqs.len() * c * width);
     }
 
     /// `count` episodes (from `seed`) of one generated scene, as the sampler takes them.

@@ -155,22 +155,28 @@ impl FeatureCache {
         reqs: &[(&Arc<World>, StateId)],
         detector: Detector,
     ) -> Vec<f32> {
-        let mut missing: Vec<(Arc<World>, StateId, Box<[f32]>)> = Vec::new();
-        for (w, s) in reqs {
+        let mut absent: Vec<(&Arc<World>, StateId)> = Vec::new();
+        for &(w, s) in reqs {
             let known = self
                 .detections
                 .get(&(w.scene.id, detector))
-                .is_some_and(|slot| slot[*s as usize].is_some());
-            let listed = missing
+                .is_some_and(|slot| slot[s as usize].is_some());
+            let listed = absent
                 .iter()
-                .any(|(mw, ms, _)| mw.scene.id == w.scene.id && ms == s);
+                .any(|(mw, ms)| mw.scene.id == w.scene.id && *ms == s);
             if !known && !listed {
-                let cells = self.gather(&[(w, *s)]).into_boxed_slice();
-                missing.push(((*w).clone(), *s, cells));
+                absent.push((w, s));
             }
         }
+        // The missing states' cells in one gather (the encoder batches what it has not seen).
+        let cells = self.gather(&absent);
+        let missing: Vec<(Arc<World>, StateId, &[f32])> = absent
+            .iter()
+            .zip(cells.chunks(CELLS * FEATURE_DIM))
+            .map(|(&(w, s), c)| (w.clone(), s, c))
+            .collect();
         let classes = detector_classes();
-        let detect = |frame: &mut Frame, (w, s, cells): &(Arc<World>, StateId, Box<[f32]>)| {
+        let detect = |frame: &mut Frame, (w, s, cells): &(Arc<World>, StateId, &[f32])| {
             let seen = view_detections(&w.scene, w.pose(*s), detector, frame);
             detection_rows(&seen, &classes, cells, FEATURE_DIM).into_boxed_slice()
         };
