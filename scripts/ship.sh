@@ -50,12 +50,20 @@ stage=target/ship-stage
 rm -rf "$stage"
 mkdir -p "$stage"
 cp "$ENCODER/encoder.json" "$ENCODER/encoder.bpk" "$stage/"
-# The detector setting's agent (ours-org-int8, shipped by hand beside these: README) stays when
-# it was trained on this encoder; it is listed last.
+# Agents shipped by hand beside these (such as the detector setting's ours-org-int8: README),
+# any policy of index.json other than the three and their int8 copies, stay when they were
+# trained on this encoder (a symlinked .bpk is kept as the link); they are listed last.
 extra=()
-if [ -s "$out/ours-org-int8.json" ] && [ "$(field "$out/ours-org-int8.json" encoder_sha256)" = "$encoder_sha" ]; then
-  cp "$out/ours-org-int8.json" "$out/ours-org-int8.bpk" "$stage/"
-  extra=(ours-org-int8)
+if [ -s "$out/index.json" ]; then
+  for name in $(node -e 'for (const p of require(process.argv[1]).policies) console.log(p)' "$PWD/$out/index.json"); do
+    case $name in ours-adaptive|ours|baseline|ours-adaptive-int8|ours-int8|baseline-int8) continue ;; esac
+    if [ -s "$out/$name.json" ] && [ -s "$out/$name.bpk" ] && [ "$(field "$out/$name.json" encoder_sha256)" = "$encoder_sha" ]; then
+      cp -P "$out/$name.json" "$out/$name.bpk" "$stage/"
+      extra+=("$name")
+    else
+      echo "ship.sh: leaving out $name (missing, or trained on another encoder)" >&2
+    fi
+  done
 fi
 for pair in "ours-adaptive:$ADAPTIVE" "ours:$OURS" "baseline:$BASELINE"; do
   name=${pair%%:*} path=${pair#*:}
