@@ -14,7 +14,7 @@ use crate::model::{
     RowDelta, CELLS, HIDDEN, WINDOW,
 };
 use crate::rules::Action;
-use crate::tape::{Gradient, InputTape};
+use crate::tape::{Gradient, InputTape, WeightCopies};
 use burn::module::{ModuleVisitor, Param, ParamId};
 use burn::prelude::*;
 use burn::tensor::activation::softmax;
@@ -435,7 +435,9 @@ pub struct InnerGradients {
 /// windows replayed as one batch through the tape on the autodiff device `ad`, with the masks
 /// of `dropout` (one stream per window, cloned at its start; `Dropout::Off` at test time).
 /// `slopes` holds L_φ's leaky slopes fixed (the finite-difference check); `None` takes them at
-/// the point, as L_φ itself does.
+/// the point, as L_φ itself does. The tape reads and keeps the weight copies of `copies`, which
+/// must be `policy`'s.
+#[allow(clippy::too_many_arguments)]
 pub fn inner_gradients(
     policy: &Policy,
     loss: &LearnedLoss,
@@ -444,10 +446,11 @@ pub fn inner_gradients(
     dropout: Dropout,
     slopes: Option<&LeakySlopes>,
     ad: &Device,
+    copies: &mut WeightCopies,
 ) -> InnerGradients {
     let b = windows.len();
     let batch = batch_deltas(deltas, ad);
-    let mut tape = InputTape::default();
+    let mut tape = InputTape::with_copies(std::mem::take(copies));
     let refs: Vec<&Window> = windows.iter().collect();
     let played = replay(
         policy,
@@ -467,6 +470,7 @@ pub fn inner_gradients(
         .try_to_vec::<f32>()
         .expect("f32 loss");
     let mut raw = per_window.sum().backward();
+    *copies = tape.take_copies();
     let grads = tape.episode_gradients(&mut raw, b);
     InnerGradients {
         grads,
@@ -555,10 +559,21 @@ mod tests {
             // α large enough that Δ changes the outputs visibly.
             let alpha = 0.05;
             let mut deltas = vec![EpisodeDelta::default(); 3];
+            // One set of weight copies across both rounds' tapes, as the callers keep them.
+            let mut copies = WeightCopies::default();
             for round in 0..2u64 {
                 let windows: Vec<Window> = (0..3).map(|e| window(100 * round + e)).collect();
                 let refs: Vec<&EpisodeDelta> = deltas.iter().collect();
-                let inner = inner_gradients(&policy, phi, &windows, &refs, Dropout::Off, None, &ad);
+                let inner = inner_gradients(
+                    &policy,
+                    phi,
+                    &windows,
+                    &refs,
+                    Dropout::Off,
+                    None,
+                    &ad,
+                    &mut copies,
+                );
                 // Each episode's gradient against plain autodiff on its materialised copy.
                 for (e, w) in windows.iter().enumerate() {
                     let copy = tracked(&materialised(&policy, &deltas[e]), &ad);

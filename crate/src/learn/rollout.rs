@@ -20,6 +20,7 @@ use crate::render::Frame;
 use crate::rng::Rng;
 use crate::rules::{episode_step, step_cap, Action};
 use crate::scene::SceneId;
+use crate::tape::WeightCopies;
 use crate::words::WordVectors;
 use crate::world::{StateId, World};
 use burn::module::ParamId;
@@ -302,6 +303,8 @@ pub fn run_policy_episodes(
     // it (rows that finish are selected out).
     let mut phase = 0usize;
     let mut batch_deltas: Option<crate::model::BatchDeltas> = None;
+    // The policy's weight copies for the inner steps' tapes, made once for the whole call.
+    let mut copies = WeightCopies::default();
     loop {
         if running.is_empty() {
             phase = 0;
@@ -411,7 +414,16 @@ pub fn run_policy_episodes(
             if !due.is_empty() {
                 batch_deltas = None;
             }
-            take_inner_steps(policy, loss, adaptation, adapted, cache, due, &ad);
+            take_inner_steps(
+                policy,
+                loss,
+                adaptation,
+                adapted,
+                cache,
+                due,
+                &ad,
+                &mut copies,
+            );
         }
         let finished = b - keep.len();
         if finished > 0 {
@@ -516,7 +528,9 @@ pub(crate) fn adapted_step(
 }
 
 /// The inner steps of the episodes `due` (each with its world; windows complete, episodes
-/// going on), in one replay on the autodiff device `ad`.
+/// going on), in one replay on the autodiff device `ad`, its tape reading `policy`'s weight
+/// copies from `copies`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn take_inner_steps(
     policy: &Policy,
     loss: &LearnedLoss,
@@ -525,6 +539,7 @@ pub(crate) fn take_inner_steps(
     cache: &mut FeatureCache,
     mut due: Vec<(&Arc<World>, &mut Adapting)>,
     ad: &Device,
+    copies: &mut WeightCopies,
 ) {
     if due.is_empty() {
         return;
@@ -544,7 +559,16 @@ pub(crate) fn take_inner_steps(
         })
         .collect();
     let deltas: Vec<&EpisodeDelta> = due.iter().map(|(_, a)| &a.delta).collect();
-    let inner = inner_gradients(policy, loss, &windows, &deltas, Dropout::Off, None, ad);
+    let inner = inner_gradients(
+        policy,
+        loss,
+        &windows,
+        &deltas,
+        Dropout::Off,
+        None,
+        ad,
+        copies,
+    );
     let mut rows: Vec<&mut EpisodeDelta> = due.iter_mut().map(|(_, a)| &mut a.delta).collect();
     apply_inner_step(&mut rows, &inner.grads, adapted, adaptation.alpha);
     for ((_, a), l) in due.iter_mut().zip(inner.losses) {

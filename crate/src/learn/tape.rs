@@ -174,6 +174,28 @@ pub struct InputTape {
     attended: Vec<AttendedInput>,
 }
 
+/// Untracked copies of a policy's weights that tapes read (for the LSTM, contiguous copies of
+/// Wᵀ: 25.7 MB for ours' W_ih), handed from one tape to the next so that the many tapes of one
+/// θ_0 (each inner step's replay, the meta-gradient's windows) copy each weight once. Valid only
+/// while the weights they copy are unchanged: a caller keeps them no longer than its θ_0.
+#[derive(Default)]
+pub struct WeightCopies(HashMap<ParamId, Tensor<2>>);
+
+impl InputTape {
+    /// A tape that reads the weights' copies from `copies` (and adds those it makes).
+    pub fn with_copies(copies: WeightCopies) -> InputTape {
+        InputTape {
+            untracked: copies.0,
+            ..InputTape::default()
+        }
+    }
+
+    /// The tape's weight copies, for the next tape of the same θ_0.
+    pub fn take_copies(&mut self) -> WeightCopies {
+        WeightCopies(std::mem::take(&mut self.untracked))
+    }
+}
+
 /// A parameter's gradient from the tape: a matrix (weights) or a vector (biases).
 pub enum TapedGradient {
     Matrix(ParamId, Tensor<2>),

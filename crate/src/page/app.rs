@@ -17,6 +17,7 @@ use crate::rng::Rng;
 use crate::rollout::{run_policy_episodes, FeatureCache};
 use crate::rules::{Action, Pose};
 use crate::scene::{SceneId, Split};
+use crate::tape::WeightCopies;
 use crate::topdown::{egocentric, top_down, MapOverlay};
 use crate::words::WordVectors;
 use crate::world::World;
@@ -35,6 +36,8 @@ pub const MAX_IMAGE_SIDE: usize = 1024;
 struct LoadedPolicy {
     policy: Policy,
     info: PolicyInfo,
+    /// The copies of its weights that its runs' inner steps read (replaced with it).
+    copies: WeightCopies,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -158,6 +161,7 @@ impl App {
             LoadedPolicy {
                 policy,
                 info: info.clone(),
+                copies: WeightCopies::default(),
             },
         );
         Ok(info)
@@ -388,13 +392,12 @@ impl App {
             .ok_or_else(|| format!("no episode {run} is open"))?;
         let model = match live.driver() {
             Driver::Policy { name, .. } => {
-                let policy = self
+                let loaded = self
                     .policies
-                    .get(name)
-                    .map(|p| &p.policy)
+                    .get_mut(name)
                     .ok_or_else(|| format!("no weights loaded for '{name}'"))?;
                 let cache = self.cache.as_mut().ok_or("load the encoder first")?;
-                Some((policy, cache))
+                Some((&loaded.policy, &mut loaded.copies, cache))
             }
             _ => None,
         };

@@ -18,6 +18,7 @@ use crate::rollout::{
     word_batch, Adapting, FeatureCache,
 };
 use crate::rules::{spl, Action, Pose};
+use crate::tape::WeightCopies;
 use crate::words::WordVectors;
 use crate::world::World;
 use burn::tensor::activation::softmax;
@@ -239,11 +240,13 @@ impl LiveRun {
         }
     }
 
-    /// One step. A policy run needs its policy and the encoder's feature cache (`model`); a
-    /// human run needs `given`. An agent run refuses a given action, and a finished run any step.
+    /// One step. A policy run needs its policy, the weight copies its inner steps' tapes read
+    /// (kept with the policy by its owner, so that they are always this policy's) and the
+    /// encoder's feature cache (`model`); a human run needs `given`. An agent run refuses a
+    /// given action, and a finished run any step.
     pub fn step(
         &mut self,
-        mut model: Option<(&Policy, &mut FeatureCache)>,
+        mut model: Option<(&Policy, &mut WeightCopies, &mut FeatureCache)>,
         words: &WordVectors,
         given: Option<Action>,
     ) -> Result<StepView, String> {
@@ -256,7 +259,7 @@ impl LiveRun {
             target: self.episode.target,
         };
         let mut encoded = false;
-        let detector = model.as_ref().and_then(|(p, _)| p.config.detector);
+        let detector = model.as_ref().and_then(|(p, _, _)| p.config.detector);
         let (action, probs, maps) = match (&mut self.driver, given) {
             (Driver::Human, Some(a)) => (a, None, None),
             (Driver::Human, None) => return Err("a human run needs an action".into()),
@@ -269,7 +272,7 @@ impl LiveRun {
             (Driver::Random(a), None) => (a.act(&self.world, &self.env, &obs_unused), None, None),
             (Driver::Oracle(a), None) => (a.act(&self.world, &self.env, &obs_unused), None, None),
             (Driver::Policy { recurrent, name }, None) => {
-                let (policy, cache) = model
+                let (policy, _, cache) = model
                     .as_mut()
                     .ok_or_else(|| format!("no weights loaded for '{name}'"))?;
                 let policy: &Policy = policy;
@@ -328,7 +331,7 @@ impl LiveRun {
         }
         // An adaptive policy's inner step, when its window is complete and the episode goes on.
         let mut adaptation = None;
-        if let (Some(adapting), Some((policy, cache))) = (self.adapting.as_mut(), model) {
+        if let (Some(adapting), Some((policy, copies, cache))) = (self.adapting.as_mut(), model) {
             let (setting, loss) = policy.adaptation().expect("only adaptive runs adapt");
             let inner_step = !self.done && adapting.due(setting);
             if inner_step {
@@ -341,6 +344,7 @@ impl LiveRun {
                     cache,
                     vec![(&self.world, &mut *adapting)],
                     &autodiff_of(&device),
+                    copies,
                 );
                 self.adapted_norm = adapting.delta.norm();
             }
@@ -437,8 +441,10 @@ mod tests {
     ) -> Vec<StepView> {
         let mut run = policy_run(&worlds[&ep.scene], ep, k, device);
         let mut views = Vec::new();
+        let mut copies = WeightCopies::default();
         while !run.done() {
-            views.push(run.step(Some((policy, &mut *cache)), words, None).unwrap());
+            let model = Some((policy, &mut copies, &mut *cache));
+            views.push(run.step(model, words, None).unwrap());
         }
         let live: Vec<&str> = views.iter().map(|v| v.action).collect();
         let names: Vec<&str> = batched[k].1.iter().map(|a| a.name()).collect();
@@ -500,7 +506,13 @@ mod tests {
         let mut seen = std::collections::HashSet::new();
         while !run.done() {
             let new_view = seen.insert(run.pose());
-            let v = run.step(Some((&policy, &mut cache)), &words, None).unwrap();
+            let v = run
+                .step(
+                    Some((&policy, &mut WeightCopies::default(), &mut cache)),
+                    &words,
+                    None,
+                )
+                .unwrap();
             assert_eq!(v.encoded, new_view, "step {}", v.step);
         }
         assert!(seen.len() > 1);

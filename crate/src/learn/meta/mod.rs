@@ -31,7 +31,7 @@ use crate::rng::Rng;
 use crate::rollout::{sample_action, tensor3, to_vec, word_batch, FeatureCache};
 use crate::rules::Action;
 use crate::rules::{episode_step, reward, step_cap, StepEnd};
-use crate::tape::{Gradient, InputTape};
+use crate::tape::{Gradient, InputTape, WeightCopies};
 use crate::words::WordVectors;
 use crate::world::{StateId, World};
 use burn::module::ParamId;
@@ -181,6 +181,8 @@ pub fn meta_gradients(
     let mut state_bar: Vec<Option<StateAdjoint>> = vec![None; n];
     let mut phi_bar: Vec<HashMap<ParamId, Vec<f32>>> = vec![HashMap::new(); n];
     let windows_max = episodes.iter().map(Vec::len).max().unwrap_or(0);
+    // θ_0's weight copies, made by the first replay's tape and read by every later one.
+    let mut copies = WeightCopies::default();
     for k in (0..windows_max).rev() {
         // The episodes with a window k, grouped by its length (the last window may be short).
         let mut groups: HashMap<usize, Vec<usize>> = HashMap::new();
@@ -233,7 +235,7 @@ pub fn meta_gradients(
                 None => Dropout::Off,
             };
             let windows: Vec<&Window> = rows.iter().map(|w| &w.window).collect();
-            let mut tape = InputTape::default();
+            let mut tape = InputTape::with_copies(std::mem::take(&mut copies));
             let played = replay(
                 policy,
                 &windows,
@@ -291,6 +293,7 @@ pub fn meta_gradients(
             let mut raw = total.backward();
             let all_rows = b + STENCIL.len() * m;
             let starts = start_adjoints(&played, &raw, all_rows);
+            copies = tape.take_copies();
             let grads = tape.episode_gradients(&mut raw, all_rows);
             for (row, &e) in es.iter().enumerate() {
                 let mut a = EpisodeDelta::default();
@@ -391,6 +394,7 @@ pub fn play_fixed(
     let mut windows = Vec::new();
     let mut used = Vec::new();
     let mut loss = 0.0f64;
+    let mut copies = WeightCopies::default();
     let mut t0 = 0;
     while t0 < total_steps {
         let len = if delta.inner_steps < adaptation.steps {
@@ -442,6 +446,7 @@ pub fn play_fixed(
                 Dropout::Off,
                 slopes.map(|s| &s[used.len()]),
                 ad,
+                &mut copies,
             );
             delta.add_gradient(&inner.grads, 0, -adaptation.alpha, &adapted);
             delta.inner_steps += 1;

@@ -59,6 +59,8 @@ pub fn adaptive_rollout(
     let (adaptation, phi) = policy.adaptation().expect("an adaptive policy");
     let adapted = adapted_parameters(policy);
     let ad = crate::rollout::autodiff_of(device);
+    // θ_0's weight copies, made by the first inner step's tape and read by every later one.
+    let mut copies = crate::tape::WeightCopies::default();
     let tasks: Vec<(Arc<World>, Episode)> = (0..n_envs).map(|_| sampler.sample()).collect();
     let mut dropout: Vec<Rng> = (0..n_envs).map(|_| Rng::new(rng.next_u64())).collect();
     let mut states: Vec<StateId> = tasks
@@ -221,6 +223,7 @@ pub fn adaptive_rollout(
                 Dropout::PerRow(&mut masks),
                 None,
                 &ad,
+                &mut copies,
             );
             batch = None;
             for (j, &e) in due.iter().enumerate() {
