@@ -181,6 +181,13 @@ pub struct InputTape {
 #[derive(Default)]
 pub struct WeightCopies(HashMap<ParamId, Tensor<2>>);
 
+impl WeightCopies {
+    /// No copy made yet (or all dropped).
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
 impl InputTape {
     /// A tape that reads the weights' copies from `copies` (and adds those it makes).
     pub fn with_copies(copies: WeightCopies) -> InputTape {

@@ -401,11 +401,43 @@ impl App {
             }
             _ => None,
         };
-        live.step(model, &self.words, given)
+        let view = live.step(model, &self.words, given);
+        if let Driver::Policy { name, .. } = live.driver() {
+            let name = name.clone();
+            self.release_unused_copies(&name);
+        }
+        view
     }
 
     pub fn close(&mut self, run: u32) -> bool {
-        self.runs.remove(&run).is_some()
+        match self.runs.remove(&run) {
+            Some(live) => {
+                if let Driver::Policy { name, .. } = live.driver() {
+                    self.release_unused_copies(name);
+                }
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Drops `name`'s weight copies (~26 MB for ours) once no open run of it can take another
+    /// inner step, so that the page holds them only while some episode adapts; a later run
+    /// makes them again at its first inner step.
+    fn release_unused_copies(&mut self, name: &str) {
+        let Some(loaded) = self.policies.get_mut(name) else {
+            return;
+        };
+        let Some((setting, _)) = loaded.policy.adaptation() else {
+            return;
+        };
+        let adapting = self.runs.values().any(|r| {
+            matches!(r.driver(), Driver::Policy { name: n, .. } if n == name)
+                && r.may_adapt(setting.steps)
+        });
+        if !adapting {
+            loaded.copies = WeightCopies::default();
+        }
     }
 
     fn check_side(size: usize) -> Result<(), String> {
@@ -738,5 +770,56 @@ mod tests {
         outcomes[4].optimal += 1;
         let err = App::report_of("random", "test", limit, &outcomes).unwrap_err();
         assert!(err.contains("outcome 4 is not of episode 4"), "{err}");
+    }
+
+    #[test]
+    fn an_adaptive_policys_weight_copies_live_while_a_run_can_still_adapt() {
+        let mut app = App::new();
+        let text = |file: &str| String::from_utf8(shipped(file)).unwrap();
+        app.load_encoder(&text("encoder.json"), &shipped("encoder.bpk"))
+            .unwrap();
+        let name = "ours-adaptive-int8";
+        app.load_policy(
+            &text(&format!("{name}.json")),
+            &shipped(&format!("{name}.bpk")),
+        )
+        .unwrap();
+        let held = |app: &App| !app.policies[name].copies.is_empty();
+        // Test episode 118 takes inner steps; a second run of the same policy stays open
+        // without stepping, so it may still adapt.
+        let (a, b) = (
+            app.start_fixed(name, "test", 118).unwrap(),
+            app.start_fixed(name, "test", 118).unwrap(),
+        );
+        let mut inner_steps = 0;
+        let mut first = Vec::new();
+        loop {
+            let v = app.step(a, None).unwrap();
+            first.push(v.action);
+            let adapted = v.adaptation.as_ref().is_some_and(|x| x.inner_step);
+            inner_steps += usize::from(adapted);
+            if inner_steps > 0 {
+                assert!(held(&app), "after an inner step, at step {}", v.step);
+            }
+            if v.done {
+                break;
+            }
+        }
+        assert!(inner_steps > 0);
+        assert!(held(&app), "run {b} can still adapt");
+        app.close(b);
+        assert!(!held(&app), "no open run can adapt");
+        // A later run makes them again, and plays as the first did.
+        let c = app.start_fixed(name, "test", 118).unwrap();
+        let mut again = Vec::new();
+        loop {
+            let v = app.step(c, None).unwrap();
+            again.push(v.action);
+            if v.done {
+                break;
+            }
+        }
+        assert_eq!(first, again);
+        assert!(!held(&app), "both runs ended");
     }
 }

@@ -195,6 +195,16 @@ impl LiveRun {
         self.done
     }
 
+    /// Whether the run may still take an inner step: it has not ended, and it has taken fewer
+    /// than `steps` (the policy's adaptation setting; a run that has not stepped has taken none).
+    pub fn may_adapt(&self, steps: usize) -> bool {
+        !self.done
+            && self
+                .adapting
+                .as_ref()
+                .is_none_or(|a| a.delta.inner_steps < steps)
+    }
+
     /// The episode's state before any step (or now), with no action.
     pub fn view(&self) -> StepView {
         self.view_of(None, true, None, None, None)
