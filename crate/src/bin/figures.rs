@@ -1,7 +1,8 @@
 //! The paper's Figures 2, 4 and 5 on our test episodes, as PNG, drawn from the shipped weights:
-//! Fig. 5 the β proportions over the steps of the test episodes, Fig. 2 a path-sampling strip of
-//! one episode (map, views and the four attention maps at chosen steps), Fig. 4 four top-down
-//! comparisons of ours and the baseline on the same episodes.
+//! Fig. 5 the β proportions over the steps of the test episodes, and against the optimal
+//! actions left to the target (the paper's claim that target attention grows near the target),
+//! Fig. 2 a path-sampling strip of one episode (map, views and the four attention maps at chosen
+//! steps), Fig. 4 four top-down comparisons of ours and SAVN (or any agent) on the same episodes.
 // A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
 #![cfg_attr(target_arch = "wasm32", no_main)]
 #![cfg(not(target_arch = "wasm32"))]
@@ -9,7 +10,9 @@
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use spatial_nav::app::App;
-use spatial_nav::figures::{attention_overlay, beta_chart, beta_shares, captioned, column, row};
+use spatial_nav::figures::{
+    attention_overlay, beta_bars, beta_chart, beta_shares, captioned, column, row, BarAxis,
+};
 use spatial_nav::image::Image;
 use spatial_nav::live::StepView;
 use std::path::{Path, PathBuf};
@@ -19,10 +22,19 @@ use std::path::{Path, PathBuf};
     about = "Draw the paper's Figures 2, 4 and 5 (PNG) from trained weights on the fixed episodes"
 )]
 struct Args {
-    /// Folder holding encoder, ours and baseline weights (.json + .bpk).
+    /// Folder holding the encoder (encoder.json + .bpk) and the agents named by --ours and
+    /// --against.
     #[arg(long, default_value = "web/weights")]
     weights: PathBuf,
-    /// Output folder for fig2_path.png, fig4_side_by_side.png, fig5_beta.png and figures.json.
+    /// The agent with attention drawn in Figs. 2 and 5 and in red in Fig. 4: a policy's name in
+    /// --weights (NAME.json + NAME.bpk), or the path of its manifest (PATH.json, PATH.bpk beside).
+    #[arg(long, default_value = "ours-adaptive")]
+    ours: String,
+    /// The agent compared in blue in Fig. 4 (the paper's is SAVN), named as --ours.
+    #[arg(long, default_value = "savn-int8")]
+    against: String,
+    /// Output folder for fig2_path.png, fig4_side_by_side.png, fig5_beta.png,
+    /// fig5_beta_distance.png and figures.json.
     #[arg(long, default_value = "docs/figures")]
     out: PathBuf,
     /// Split whose fixed episodes are played: val or test.
@@ -35,6 +47,10 @@ struct Args {
     /// Steps shown in the β chart (later steps are rare).
     #[arg(long, default_value_t = 60)]
     beta_steps: usize,
+    /// The distance chart shows the optimal actions left from 1 up to the largest count with at
+    /// least this many views.
+    #[arg(long, default_value_t = 50)]
+    min_views: usize,
 }
 
 /// One played episode: every step's view (before the action) and what the agent computed.
@@ -44,17 +60,27 @@ struct Played {
     success: bool,
 }
 
-fn load(app: &mut App, dir: &Path, name: &str) -> Result<(), String> {
+/// Loads a policy or the encoder named as `--ours` takes it: a name in `dir`, or a manifest's
+/// path; returns the name the page knows the agent by.
+fn load(app: &mut App, dir: &Path, name: &str) -> Result<String, String> {
+    let stem = if name.ends_with(".json") || name.contains('/') {
+        PathBuf::from(name.strip_suffix(".json").unwrap_or(name))
+    } else {
+        dir.join(name)
+    };
     let read = |ext: &str| {
-        let p = dir.join(format!("{name}.{ext}"));
+        let p = stem.with_extension(ext);
         std::fs::read(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))
     };
     let manifest = String::from_utf8(read("json")?).map_err(|e| format!("{name}.json: {e}"))?;
     let bytes = read("bpk")?;
     if name == "encoder" {
-        app.load_encoder(&manifest, &bytes).map(|_| ())
+        app.load_encoder(&manifest, &bytes)
+            .map(|_| name.to_string())
     } else {
-        app.load_policy(&manifest, &bytes).map(|_| ())
+        app.load_policy(&manifest, &bytes)
+            .map(|info| info.name)
+            .map_err(|e| format!("{}: {e}", stem.display()))
     }
 }
 
@@ -113,8 +139,13 @@ fn verdict(v: &StepView) -> String {
 
 fn run(args: Args) -> Result<(), String> {
     let mut app = App::new();
-    for name in ["encoder", "ours", "baseline"] {
-        load(&mut app, &args.weights, name)?;
+    load(&mut app, &args.weights, "encoder")?;
+    let ours_name = load(&mut app, &args.weights, &args.ours)?;
+    let other_name = load(&mut app, &args.weights, &args.against)?;
+    if ours_name == other_name {
+        return Err(format!(
+            "--ours and --against are the same agent ({ours_name})"
+        ));
     }
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
@@ -129,11 +160,11 @@ fn run(args: Args) -> Result<(), String> {
             .expect("valid template"),
     );
     let mut ours = Vec::with_capacity(n);
-    let mut baseline = Vec::with_capacity(n);
+    let mut other = Vec::with_capacity(n);
     for &i in &played {
-        ours.push(play(&mut app, "ours", &args.split, i)?);
+        ours.push(play(&mut app, &ours_name, &args.split, i)?);
         bar.inc(1);
-        baseline.push(play(&mut app, "baseline", &args.split, i)?);
+        other.push(play(&mut app, &other_name, &args.split, i)?);
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -164,12 +195,43 @@ fn run(args: Args) -> Result<(), String> {
         o.map(|x| x / total.max(1.0))
     };
     let title = format!(
-        "Fig. 5: beta proportions per step, ours, {} {} episodes",
-        n, args.split
+        "Fig. 5: beta proportions per step, {ours_name}, {n} {} episodes",
+        args.split
     );
     save(
         &beta_chart(&shares, &counts[..used], &title),
         &args.out.join("fig5_beta.png"),
+    )?;
+
+    // Fig. 5 against the optimal actions left to the target from the view the step attends.
+    let by_left = beta_by_actions_left(&ours, &episodes_optimal(&episodes, &ours));
+    let shown: Vec<&LeftShares> = {
+        let far = by_left
+            .iter()
+            .filter(|b| b.views >= args.min_views)
+            .map(|b| b.left)
+            .max()
+            .unwrap_or(1);
+        by_left.iter().rev().filter(|b| b.left <= far).collect()
+    };
+    let labels: Vec<u32> = shown.iter().map(|b| b.left).collect();
+    let axis = BarAxis {
+        labels: &labels,
+        title: "optimal actions left to the target (far to near)",
+        counted: "views:",
+    };
+    let title = format!(
+        "Fig. 5: beta proportions by distance, {ours_name}, {n} {} episodes",
+        args.split
+    );
+    save(
+        &beta_bars(
+            &shown.iter().map(|b| b.shares).collect::<Vec<_>>(),
+            &shown.iter().map(|b| b.views).collect::<Vec<_>>(),
+            &axis,
+            &title,
+        ),
+        &args.out.join("fig5_beta_distance.png"),
     )?;
 
     // Fig. 2: the first successful episode of ours with 8 to 30 actions.
@@ -180,7 +242,7 @@ fn run(args: Args) -> Result<(), String> {
         .or_else(|| ours.first())
         .ok_or("no episodes played")?;
     let fig2_index = pick.index;
-    let (run, frames, views) = play_open(&mut app, "ours", &args.split, fig2_index, Some(160))?;
+    let (run, frames, views) = play_open(&mut app, &ours_name, &args.split, fig2_index, Some(160))?;
     let map = app.map(run, None, 40.0)?;
     app.close(run);
     let last = views.last().expect("an episode has a step");
@@ -193,7 +255,10 @@ fn run(args: Args) -> Result<(), String> {
     let info = &episodes[fig2_index];
     let mut rows = Vec::new();
     for &t in &picks {
-        let maps = views[t].maps.as_ref().ok_or("ours reports no attention")?;
+        let maps = views[t]
+            .maps
+            .as_ref()
+            .ok_or(format!("{ours_name} reports no attention"))?;
         let mut cells = vec![captioned(
             &frames[t],
             &[
@@ -220,21 +285,21 @@ fn run(args: Args) -> Result<(), String> {
         &map,
         &[
             format!("Fig. 2: {} episode {}", args.split, fig2_index),
-            format!("{} {}, ours", info.scene, info.target),
+            format!("{} {}, {ours_name}", info.scene, info.target),
             verdict(last),
         ],
     );
     save(&row(&[head, strip], 12), &args.out.join("fig2_path.png"))?;
 
-    // Fig. 4: four episodes in different rooms where ours succeeds and the baseline fails
-    // (then any where ours succeeds), ours red, baseline blue.
+    // Fig. 4: four episodes in different rooms where ours succeeds and the other fails
+    // (then any where ours succeeds), ours red, the other blue.
     let mut chosen: Vec<usize> = Vec::new();
-    for want_baseline_fail in [true, false] {
-        for (o, b) in ours.iter().zip(&baseline) {
+    for want_other_fail in [true, false] {
+        for (o, b) in ours.iter().zip(&other) {
             let room = episodes[o.index].room;
             if chosen.len() < 4
                 && o.success
-                && (!want_baseline_fail || !b.success)
+                && (!want_other_fail || !b.success)
                 && !chosen.contains(&o.index)
                 && !chosen.iter().any(|&c| episodes[c].room == room)
             {
@@ -244,8 +309,8 @@ fn run(args: Args) -> Result<(), String> {
     }
     let mut panels = Vec::new();
     for &i in &chosen {
-        let (o_run, _, o_steps) = play_open(&mut app, "ours", &args.split, i, None)?;
-        let (b_run, _, b_steps) = play_open(&mut app, "baseline", &args.split, i, None)?;
+        let (o_run, _, o_steps) = play_open(&mut app, &ours_name, &args.split, i, None)?;
+        let (b_run, _, b_steps) = play_open(&mut app, &other_name, &args.split, i, None)?;
         let map = app.map(o_run, Some(b_run), 40.0)?;
         app.close(o_run);
         app.close(b_run);
@@ -254,16 +319,21 @@ fn run(args: Args) -> Result<(), String> {
             &map,
             &[
                 format!("{} episode {i}: {} {}", args.split, e.scene, e.target),
-                format!("ours (red): {}", verdict(o_steps.last().expect("a step"))),
                 format!(
-                    "baseline (blue): {}",
+                    "{ours_name} (red): {}",
+                    verdict(o_steps.last().expect("a step"))
+                ),
+                format!(
+                    "{other_name} (blue): {}",
                     verdict(b_steps.last().expect("a step"))
                 ),
             ],
         ));
     }
     if panels.is_empty() {
-        return Err("ours succeeded on no episode: nothing to compare in Fig. 4".into());
+        return Err(format!(
+            "{ours_name} succeeded on no episode: nothing to compare in Fig. 4"
+        ));
     }
     save(&row(&panels, 14), &args.out.join("fig4_side_by_side.png"))?;
 
@@ -271,9 +341,16 @@ fn run(args: Args) -> Result<(), String> {
         "split": args.split,
         "episodes": n,
         "stride": args.stride,
+        "ours": ours_name,
+        "against": other_name,
         "ours_success": ours.iter().filter(|p| p.success).count(),
-        "baseline_success": baseline.iter().filter(|p| p.success).count(),
+        "against_success": other.iter().filter(|p| p.success).count(),
         "beta_share_mean": {"target": overall[0], "action": overall[1], "memory": overall[2]},
+        "beta_share_by_actions_left": by_left.iter().map(|b| serde_json::json!({
+            "left": b.left, "views": b.views,
+            "target": b.shares[0], "action": b.shares[1], "memory": b.shares[2],
+        })).collect::<Vec<_>>(),
+        "beta_distance_chart_min_views": args.min_views,
         "fig2_episode": fig2_index,
         "fig2_steps": picks.iter().map(|t| t + 1).collect::<Vec<_>>(),
         "fig4_episodes": chosen,
@@ -283,6 +360,50 @@ fn run(args: Args) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     println!("{summary}");
     Ok(())
+}
+
+/// The mean β shares of the steps taken from views with `left` optimal actions to go.
+struct LeftShares {
+    left: u32,
+    views: usize,
+    shares: [f32; 3],
+}
+
+/// Each played episode's L, the optimal actions left before its first step.
+fn episodes_optimal(episodes: &[spatial_nav::app::EpisodeInfo], played: &[Played]) -> Vec<u32> {
+    played.iter().map(|p| episodes[p.index].optimal).collect()
+}
+
+/// β shares grouped by the optimal actions left from the view each step attends (the pose
+/// before its action: L for the first step, the previous step's `remaining` after it), nearest
+/// first; views from which the target cannot be reached are left out.
+fn beta_by_actions_left(played: &[Played], optimal: &[u32]) -> Vec<LeftShares> {
+    let mut sums: Vec<([f64; 3], usize)> = Vec::new();
+    for (p, &l) in played.iter().zip(optimal) {
+        let mut left = Some(l);
+        for v in &p.steps {
+            if let (Some(d), Some(s)) = (left, v.maps.as_ref().and_then(|m| beta_shares(&m.beta))) {
+                let d = d as usize;
+                if sums.len() <= d {
+                    sums.resize(d + 1, ([0.0; 3], 0));
+                }
+                for k in 0..3 {
+                    sums[d].0[k] += s[k] as f64;
+                }
+                sums[d].1 += 1;
+            }
+            left = v.remaining;
+        }
+    }
+    sums.iter()
+        .enumerate()
+        .filter(|(_, (_, n))| *n > 0)
+        .map(|(d, (s, n))| LeftShares {
+            left: d as u32,
+            views: *n,
+            shares: s.map(|x| (x / *n as f64) as f32),
+        })
+        .collect()
 }
 
 fn main() {

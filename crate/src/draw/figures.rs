@@ -76,6 +76,25 @@ pub const UNIT_NAMES: [&str; 3] = ["target", "action", "memory"];
 /// Stacked bars of the mean β shares per step (Fig. 5): `shares[t]` is the mean share of each
 /// unit at step t+1 and `counts[t]` how many episodes were still running then.
 pub fn beta_chart(shares: &[[f32; 3]], counts: &[usize], title: &str) -> Image {
+    let labels: Vec<u32> = (1..=shares.len() as u32).collect();
+    let axis = BarAxis {
+        labels: &labels,
+        title: "step of the episode",
+        counted: "episodes running:",
+    };
+    beta_bars(shares, counts, &axis, title)
+}
+
+/// The x axis of [`beta_bars`]: each bar's label, the axis title, and what the counts count.
+pub struct BarAxis<'a> {
+    pub labels: &'a [u32],
+    pub title: &'a str,
+    pub counted: &'a str,
+}
+
+/// Stacked bars of mean β shares, one bar per x value: `shares[i]` the mean share of each unit
+/// at `axis.labels[i]`, `counts[i]` how many steps the mean is over (first and last printed).
+pub fn beta_bars(shares: &[[f32; 3]], counts: &[usize], axis: &BarAxis, title: &str) -> Image {
     let (w, h) = (900i64, 420i64);
     let (left, right, top, bottom) = (60i64, 150i64, 40i64, 50i64);
     let mut im = Image::new(w as usize, h as usize, [255, 255, 255]);
@@ -115,10 +134,17 @@ pub fn beta_chart(shares: &[[f32; 3]], counts: &[usize], title: &str) -> Image {
         );
     }
     let tick_every = if n > 40 { 10 } else { 5 };
-    for t in (0..n).filter(|t| (t + 1) % tick_every == 0 || *t == 0) {
+    let label_at = |t: usize| axis.labels.get(t).copied().unwrap_or(t as u32 + 1);
+    // Every tick_every-th label, the first bar's and label 1 (the step chart's first step, the
+    // distance chart's last).
+    let ticked = |t: i64| {
+        let l = label_at(t as usize);
+        t == 0 || l == 1 || l % tick_every as u32 == 0
+    };
+    for t in (0..n).filter(|&t| ticked(t)) {
         let x = left + t * plot_w / n + plot_w / n / 2;
         im.fill_rect(x, top + plot_h, x + 1, top + plot_h + 5, [0, 0, 0]);
-        let label = format!("{}", t + 1);
+        let label = format!("{}", label_at(t as usize));
         im.text(
             x - Image::text_width(&label, 1) / 2,
             top + plot_h + 8,
@@ -128,9 +154,9 @@ pub fn beta_chart(shares: &[[f32; 3]], counts: &[usize], title: &str) -> Image {
         );
     }
     im.text(
-        left + plot_w / 2 - 40,
+        left + plot_w / 2 - Image::text_width(axis.title, 1) / 2,
         h - 22,
-        "step of the episode",
+        axis.title,
         1,
         [0, 0, 0],
     );
@@ -146,22 +172,17 @@ pub fn beta_chart(shares: &[[f32; 3]], counts: &[usize], title: &str) -> Image {
         im.text(left + plot_w + 34, y + 4, UNIT_NAMES[k], 1, [0, 0, 0]);
     }
     if let (Some(first), Some(last)) = (counts.first(), counts.last()) {
-        im.text(left + plot_w + 14, top + 90, "episodes", 1, [90, 90, 90]);
-        im.text(left + plot_w + 14, top + 102, "running:", 1, [90, 90, 90]);
+        let grey = [90, 90, 90];
+        let (x, last_at) = (left + plot_w + 14, label_at(counts.len() - 1));
+        im.text(x, top + 90, axis.counted, 1, grey);
         im.text(
-            left + plot_w + 14,
-            top + 114,
-            &format!("{first} at 1"),
+            x,
+            top + 104,
+            &format!("{first} at {}", label_at(0)),
             1,
-            [90, 90, 90],
+            grey,
         );
-        im.text(
-            left + plot_w + 14,
-            top + 126,
-            &format!("{last} at {n}"),
-            1,
-            [90, 90, 90],
-        );
+        im.text(x, top + 116, &format!("{last} at {last_at}"), 1, grey);
     }
     im
 }
@@ -261,5 +282,20 @@ mod tests {
         assert_eq!(pixel(&im, 300, 360), UNIT_COLOURS[0]);
         let im = beta_chart(&[[0.0, 0.0, 1.0]], &[10], "t");
         assert_eq!(pixel(&im, 300, 200), UNIT_COLOURS[2]);
+    }
+
+    #[test]
+    fn beta_bars_put_each_share_in_its_own_bar_in_order() {
+        // Two bars labelled far to near: the left all memory, the right half target.
+        let axis = BarAxis {
+            labels: &[9, 1],
+            title: "optimal actions left",
+            counted: "views:",
+        };
+        let im = beta_bars(&[[0.0, 0.0, 1.0], [0.5, 0.5, 0.0]], &[5, 7], &axis, "t");
+        // The plot spans x 60..750 and y 40..370: bar 0 is x 60..404, bar 1 x 405..749.
+        assert_eq!(pixel(&im, 200, 60), UNIT_COLOURS[2]);
+        assert_eq!(pixel(&im, 600, 360), UNIT_COLOURS[0]);
+        assert_eq!(pixel(&im, 600, 60), UNIT_COLOURS[1]);
     }
 }
