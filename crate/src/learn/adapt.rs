@@ -70,25 +70,21 @@ impl HostDelta {
         }
     }
 
-    /// ‖Δ‖²; for Uᵀ·V, Σ_ij (U·Uᵀ)_ij (V·Vᵀ)_ij.
+    /// ‖Δ‖²; for Uᵀ·V, Σ_ij (U·Uᵀ)_ij (V·Vᵀ)_ij over the Gram matrices' upper triangles
+    /// (symmetric). An adaptive round's meta-gradient takes the norm of every adjoint it steps
+    /// along, whose rank reaches ~100: with scalar f64 dots over both triangles this was a
+    /// quarter of a round's time.
     fn squared_norm(&self) -> f64 {
         match self {
-            HostDelta::Dense { values, .. } | HostDelta::Bias(values) => {
-                values.iter().map(|&v| v as f64 * v as f64).sum()
-            }
+            HostDelta::Dense { values, .. } | HostDelta::Bias(values) => dot(values, values),
             HostDelta::LowRank { u, v, d_in, d_out } => {
-                let dot = |a: &[f32], b: &[f32]| {
-                    a.iter()
-                        .zip(b)
-                        .map(|(&x, &y)| x as f64 * y as f64)
-                        .sum::<f64>()
-                };
                 let (ur, vr): (Vec<&[f32]>, Vec<&[f32]>) =
                     (u.chunks(*d_in).collect(), v.chunks(*d_out).collect());
                 let mut sum = 0.0;
                 for i in 0..ur.len() {
-                    for j in 0..ur.len() {
-                        sum += dot(ur[i], ur[j]) * dot(vr[i], vr[j]);
+                    sum += dot(ur[i], ur[i]) * dot(vr[i], vr[i]);
+                    for j in i + 1..ur.len() {
+                        sum += 2.0 * dot(ur[i], ur[j]) * dot(vr[i], vr[j]);
                     }
                 }
                 sum
@@ -113,6 +109,27 @@ impl HostDelta {
             }
         }
     }
+}
+
+/// Σ a_k·b_k: products summed in 16 f32 lanes (which the compiler vectorises) over chunks of
+/// 256, each chunk's sum added in f64.
+fn dot(a: &[f32], b: &[f32]) -> f64 {
+    const LANES: usize = 16;
+    let mut total = 0.0f64;
+    for (ca, cb) in a.chunks(256).zip(b.chunks(256)) {
+        let mut lanes = [0.0f32; LANES];
+        let (mut xa, mut xb) = (ca.chunks_exact(LANES), cb.chunks_exact(LANES));
+        for (x, y) in (&mut xa).zip(&mut xb) {
+            for l in 0..LANES {
+                lanes[l] += x[l] * y[l];
+            }
+        }
+        total += lanes.iter().map(|&v| v as f64).sum::<f64>();
+        for (&x, &y) in xa.remainder().iter().zip(xb.remainder()) {
+            total += x as f64 * y as f64;
+        }
+    }
+    total
 }
 
 /// One episode's adapted parameters θ_k = θ_0 + Δ, and how many inner steps made them.
@@ -549,6 +566,27 @@ mod tests {
     /// Two inner steps on three episodes with their own windows, in the batch's low-rank form,
     /// then one more window: its outputs equal each episode's materialised copy θ_0 + Δ run
     /// alone, and so does each step's gradient (plain autodiff on the copy).
+    #[test]
+    fn a_low_rank_deltas_norm_equals_the_formed_matrixs() {
+        // Rank 37 (over the dot's chunks and lanes, with remainders), against Δ formed.
+        let (r, d_in, d_out) = (37, 301, 130);
+        let delta = HostDelta::LowRank {
+            u: randoms(r * d_in, 3),
+            v: randoms(r * d_out, 4),
+            d_in,
+            d_out,
+        };
+        let formed: f64 = delta.formed().iter().map(|&x| x as f64 * x as f64).sum();
+        let got = delta.squared_norm();
+        assert!(
+            (got - formed).abs() <= 1e-5 * formed,
+            "{got} against {formed}"
+        );
+        let dense = HostDelta::Bias(randoms(1000, 5));
+        let want: f64 = randoms(1000, 5).iter().map(|&x| x as f64 * x as f64).sum();
+        assert!((dense.squared_norm() - want).abs() <= 1e-6 * want);
+    }
+
     #[test]
     fn low_rank_adapted_batch_equals_materialised_copies() {
         let ad = Device::flex().autodiff();
