@@ -135,6 +135,10 @@ try {
   // Side by side: ours and the baseline on the same episode, both paths on one map.
   // (Checking the box loads B's default agent; choosing another while that loads must keep
   // Start disabled until the newer choice is loaded too.)
+  if (shipped.some((w) => w.name === 'savn-int8')) {
+    const rival = await page.$eval('#agent-b', (s) => s.value);
+    check(rival === 'savn-int8', `side by side offers SAVN first, the paper's Fig. 4 comparison (${rival})`);
+  }
   await page.check('#side-by-side');
   await page.selectOption('#agent-b', 'baseline');
   await page.waitForFunction(() => !document.getElementById('start').disabled);

@@ -229,11 +229,13 @@ function setupControls() {
   fillAgentSelects();
   const first = defaultAgent();
   $('agent-a').value = first;
-  // Side by side compares the default agent with another trained model (its int8 weights when
-  // shipped, the lighter download), else with random.
+  // Side by side compares the default agent with another trained model: SAVN when shipped (the
+  // paper's Fig. 4 compares ours with it), its int8 weights when shipped (the lighter download),
+  // else with random.
   const firstModel = state.policies.find((p) => p.name === first)?.model;
   const others = state.policies.filter((p) => p.model !== firstModel);
-  const rival = (others.find((p) => p.int8) ?? others[0])?.name;
+  const lightest = (ps) => ps.find((p) => p.int8) ?? ps[0];
+  const rival = (lightest(others.filter((p) => p.model === 'savn')) ?? lightest(others))?.name;
   $('agent-b').value = rival ?? 'random';
   $('eval-agent').value = first;
   readControls();
