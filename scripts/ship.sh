@@ -29,7 +29,11 @@ model_name() { node -e 'const m = require(process.argv[1]).model; console.log(m.
 
 for f in "$ENCODER/encoder.json" "$ENCODER/encoder.bpk"; do [ -s "$f" ] || fail "$f is missing"; done
 encoder_sha=$(field "$ENCODER/encoder.json" sha256)
-for pair in "ours:$OURS" "ours-adaptive:$ADAPTIVE" "baseline:$BASELINE"; do
+# The three policies this script ships, in the page's order, each with its source path.
+pairs=("ours-adaptive:$ADAPTIVE" "ours:$OURS" "baseline:$BASELINE")
+names=(ours-adaptive ours baseline)
+int8s=("${names[@]/%/-int8}")
+for pair in "${pairs[@]}"; do
   want=${pair%%:*} path=${pair#*:}
   for f in "$path.json" "$path.bpk"; do [ -s "$f" ] || fail "$f is missing"; done
   case $(realpath --relative-to=. "$path.bpk") in
@@ -56,7 +60,7 @@ cp "$ENCODER/encoder.json" "$ENCODER/encoder.bpk" "$stage/"
 extra=()
 if [ -s "$out/index.json" ]; then
   for name in $(node -e 'for (const p of require(process.argv[1]).policies) console.log(p)' "$PWD/$out/index.json"); do
-    case $name in ours-adaptive|ours|baseline|ours-adaptive-int8|ours-int8|baseline-int8) continue ;; esac
+    case " ${names[*]} ${int8s[*]} " in *" $name "*) continue ;; esac
     if [ -s "$out/$name.json" ] && [ -s "$out/$name.bpk" ] && [ "$(field "$out/$name.json" encoder_sha256)" = "$encoder_sha" ]; then
       cp -P "$out/$name.json" "$out/$name.bpk" "$stage/"
       extra+=("$name")
@@ -65,16 +69,16 @@ if [ -s "$out/index.json" ]; then
     fi
   done
 fi
-for pair in "ours-adaptive:$ADAPTIVE" "ours:$OURS" "baseline:$BASELINE"; do
+for pair in "${pairs[@]}"; do
   name=${pair%%:*} path=${pair#*:}
   cp "$path.json" "$stage/$name.json"
   ln -s "$(realpath --relative-to="$out" "$path.bpk")" "$stage/$name.bpk"
 done
 rm -f "$out"/*.bpk "$out"/*.json
 mv "$stage"/* "$out/"
-for name in ours-adaptive ours baseline; do [ -s "$out/$name.bpk" ] || fail "$out/$name.bpk does not resolve"; done
-echo '{"policies":["ours-adaptive","ours","baseline"]}' > "$out/index.json"
-for name in ours-adaptive ours baseline; do "$eval_bin" quantise "$out/$name.json"; done
+for name in "${names[@]}"; do [ -s "$out/$name.bpk" ] || fail "$out/$name.bpk does not resolve"; done
+printf '{"policies":[%s]}\n' "$(printf '"%s",' "${names[@]}" | sed 's/,$//')" > "$out/index.json"
+for name in "${names[@]}"; do "$eval_bin" quantise "$out/$name.json"; done
 for name in "${extra[@]}"; do
   node -e 'const f = process.argv[1], i = require(f); i.policies.push(process.argv[2]); require("fs").writeFileSync(f, JSON.stringify(i) + "\n")' \
     "$PWD/$out/index.json" "$name"
@@ -83,14 +87,14 @@ done
 reports=docs/results/shipped
 mkdir -p "$reports" crate/tests/fixtures
 rm -f "$reports"/*
-for name in ours-adaptive ours baseline ours-adaptive-int8 ours-int8 baseline-int8 "${extra[@]}"; do
+for name in "${names[@]}" "${int8s[@]}" "${extra[@]}"; do
   trace=target/ship-$name-trace.jsonl
   "$eval_bin" --agent model --weights "$out/$name.json" --split test --trace "$trace" \
     --json "$reports/${name}_test.json" > "$reports/${name}_test.md"
   echo "$name: $(grep -m1 -i 'overall' "$reports/${name}_test.md")"
   case $name in ours|ours-adaptive-int8) head -50 "$trace" > "crate/tests/fixtures/${name}_test_trace50.jsonl" ;; esac
 done
-for name in ours-adaptive ours baseline; do
+for name in "${names[@]}"; do
   "$eval_bin" --agent model --weights "$out/$name.json" --split zeroshot \
     --json "docs/results/zeroshot/shipped-$name.json" > "docs/results/zeroshot/shipped-$name.md"
   echo "$name, zero-shot: $(grep -m1 -i 'overall' "docs/results/zeroshot/shipped-$name.md")"
