@@ -387,8 +387,8 @@ fn beta_by_actions_left(played: &[Played], optimal: &[u32]) -> Vec<LeftShares> {
                 if sums.len() <= d {
                     sums.resize(d + 1, ([0.0; 3], 0));
                 }
-                for k in 0..3 {
-                    sums[d].0[k] += s[k] as f64;
+                for (sum, share) in sums[d].0.iter_mut().zip(s) {
+                    *sum += share as f64;
                 }
                 sums[d].1 += 1;
             }
