@@ -171,26 +171,27 @@ fn run(args: Args) -> Result<(), String> {
 
     // Fig. 5: mean β shares at each step over the episodes still running.
     let t_max = args.beta_steps;
-    let mut sums = vec![[0.0f64; 3]; t_max];
-    let mut counts = vec![0usize; t_max];
+    let mut by_step = SharesByBucket::default();
     for p in &ours {
         for (t, v) in p.steps.iter().take(t_max).enumerate() {
             if let Some(s) = v.maps.as_ref().and_then(|m| beta_shares(&m.beta)) {
-                for k in 0..3 {
-                    sums[t][k] += s[k] as f64;
-                }
-                counts[t] += 1;
+                by_step.add(t, s);
             }
         }
     }
-    let used = counts.iter().take_while(|&&c| c > 0).count();
-    let shares: Vec<[f32; 3]> = (0..used)
-        .map(|t| sums[t].map(|s| (s / counts[t] as f64) as f32))
+    // The steps from the first up to the first that no episode reached.
+    let steps: Vec<&BucketShares> = by_step
+        .buckets()
+        .enumerate()
+        .take_while(|(t, b)| b.bucket == *t)
+        .map(|(_, b)| b)
         .collect();
+    let shares: Vec<[f32; 3]> = steps.iter().map(|b| b.mean()).collect();
+    let counts: Vec<usize> = steps.iter().map(|b| b.views).collect();
     let overall = {
-        let total: f64 = counts[..used].iter().sum::<usize>() as f64;
-        let o = sums[..used].iter().fold([0.0f64; 3], |acc, s| {
-            [acc[0] + s[0], acc[1] + s[1], acc[2] + s[2]]
+        let total: f64 = counts.iter().sum::<usize>() as f64;
+        let o = steps.iter().fold([0.0f64; 3], |acc, b| {
+            [acc[0] + b.sums[0], acc[1] + b.sums[1], acc[2] + b.sums[2]]
         });
         o.map(|x| x / total.max(1.0))
     };
@@ -199,22 +200,28 @@ fn run(args: Args) -> Result<(), String> {
         args.split
     );
     save(
-        &beta_chart(&shares, &counts[..used], &title),
+        &beta_chart(&shares, &counts, &title),
         &args.out.join("fig5_beta.png"),
     )?;
 
     // Fig. 5 against the optimal actions left to the target from the view the step attends.
-    let by_left = beta_by_actions_left(&ours, &episodes_optimal(&episodes, &ours));
-    let shown: Vec<&LeftShares> = {
+    let left_buckets = beta_by_actions_left(&ours, &episodes);
+    let by_left: Vec<&BucketShares> = left_buckets.buckets().collect();
+    let shown: Vec<&BucketShares> = {
         let far = by_left
             .iter()
             .filter(|b| b.views >= args.min_views)
-            .map(|b| b.left)
+            .map(|b| b.bucket)
             .max()
             .unwrap_or(1);
-        by_left.iter().rev().filter(|b| b.left <= far).collect()
+        by_left
+            .iter()
+            .rev()
+            .filter(|b| b.bucket <= far)
+            .copied()
+            .collect()
     };
-    let labels: Vec<u32> = shown.iter().map(|b| b.left).collect();
+    let labels: Vec<u32> = shown.iter().map(|b| b.bucket as u32).collect();
     let axis = BarAxis {
         labels: &labels,
         title: "optimal actions left to the target (far to near)",
@@ -226,7 +233,7 @@ fn run(args: Args) -> Result<(), String> {
     );
     save(
         &beta_bars(
-            &shown.iter().map(|b| b.shares).collect::<Vec<_>>(),
+            &shown.iter().map(|b| b.mean()).collect::<Vec<_>>(),
             &shown.iter().map(|b| b.views).collect::<Vec<_>>(),
             &axis,
             &title,
@@ -346,10 +353,13 @@ fn run(args: Args) -> Result<(), String> {
         "ours_success": ours.iter().filter(|p| p.success).count(),
         "against_success": other.iter().filter(|p| p.success).count(),
         "beta_share_mean": {"target": overall[0], "action": overall[1], "memory": overall[2]},
-        "beta_share_by_actions_left": by_left.iter().map(|b| serde_json::json!({
-            "left": b.left, "views": b.views,
-            "target": b.shares[0], "action": b.shares[1], "memory": b.shares[2],
-        })).collect::<Vec<_>>(),
+        "beta_share_by_actions_left": by_left.iter().map(|b| {
+            let m = b.mean();
+            serde_json::json!({
+                "left": b.bucket, "views": b.views,
+                "target": m[0], "action": m[1], "memory": m[2],
+            })
+        }).collect::<Vec<_>>(),
         "beta_distance_chart_min_views": args.min_views,
         "fig2_episode": fig2_index,
         "fig2_steps": picks.iter().map(|t| t + 1).collect::<Vec<_>>(),
@@ -362,48 +372,64 @@ fn run(args: Args) -> Result<(), String> {
     Ok(())
 }
 
-/// The mean β shares of the steps taken from views with `left` optimal actions to go.
-struct LeftShares {
-    left: u32,
+/// β shares summed per bucket (a step of the episode, the optimal actions left), for their means.
+#[derive(Default)]
+struct SharesByBucket(Vec<BucketShares>);
+
+/// One bucket's summed β shares and how many steps they are over.
+#[derive(Default)]
+struct BucketShares {
+    bucket: usize,
     views: usize,
-    shares: [f32; 3],
+    sums: [f64; 3],
 }
 
-/// Each played episode's L, the optimal actions left before its first step.
-fn episodes_optimal(episodes: &[spatial_nav::app::EpisodeInfo], played: &[Played]) -> Vec<u32> {
-    played.iter().map(|p| episodes[p.index].optimal).collect()
+impl BucketShares {
+    fn mean(&self) -> [f32; 3] {
+        self.sums.map(|s| (s / self.views as f64) as f32)
+    }
+}
+
+impl SharesByBucket {
+    fn add(&mut self, bucket: usize, shares: [f32; 3]) {
+        while self.0.len() <= bucket {
+            let next = self.0.len();
+            self.0.push(BucketShares {
+                bucket: next,
+                ..BucketShares::default()
+            });
+        }
+        let b = &mut self.0[bucket];
+        for (sum, share) in b.sums.iter_mut().zip(shares) {
+            *sum += share as f64;
+        }
+        b.views += 1;
+    }
+
+    /// The buckets that hold a step, in order.
+    fn buckets(&self) -> impl Iterator<Item = &BucketShares> {
+        self.0.iter().filter(|b| b.views > 0)
+    }
 }
 
 /// β shares grouped by the optimal actions left from the view each step attends (the pose
-/// before its action: L for the first step, the previous step's `remaining` after it), nearest
-/// first; views from which the target cannot be reached are left out.
-fn beta_by_actions_left(played: &[Played], optimal: &[u32]) -> Vec<LeftShares> {
-    let mut sums: Vec<([f64; 3], usize)> = Vec::new();
-    for (p, &l) in played.iter().zip(optimal) {
-        let mut left = Some(l);
+/// before its action: L for the first step, the previous step's `remaining` after it); views
+/// from which the target cannot be reached are left out.
+fn beta_by_actions_left(
+    played: &[Played],
+    episodes: &[spatial_nav::app::EpisodeInfo],
+) -> SharesByBucket {
+    let mut by_left = SharesByBucket::default();
+    for p in played {
+        let mut left = Some(episodes[p.index].optimal);
         for v in &p.steps {
             if let (Some(d), Some(s)) = (left, v.maps.as_ref().and_then(|m| beta_shares(&m.beta))) {
-                let d = d as usize;
-                if sums.len() <= d {
-                    sums.resize(d + 1, ([0.0; 3], 0));
-                }
-                for (sum, share) in sums[d].0.iter_mut().zip(s) {
-                    *sum += share as f64;
-                }
-                sums[d].1 += 1;
+                by_left.add(d as usize, s);
             }
             left = v.remaining;
         }
     }
-    sums.iter()
-        .enumerate()
-        .filter(|(_, (_, n))| *n > 0)
-        .map(|(d, (s, n))| LeftShares {
-            left: d as u32,
-            views: *n,
-            shares: s.map(|x| (x / *n as f64) as f32),
-        })
-        .collect()
+    by_left
 }
 
 fn main() {
