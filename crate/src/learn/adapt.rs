@@ -72,8 +72,8 @@ impl HostDelta {
 
     /// ‖Δ‖²; for Uᵀ·V, Σ_ij (U·Uᵀ)_ij (V·Vᵀ)_ij over the Gram matrices' upper triangles
     /// (symmetric). An adaptive round's meta-gradient takes the norm of every adjoint it steps
-    /// along, whose rank reaches ~100: with scalar f64 dots over both triangles this was a
-    /// quarter of a round's time.
+    /// along, whose rank reaches ~100: with scalar f64 dots over both triangles this took 8% of
+    /// a round.
     fn squared_norm(&self) -> f64 {
         match self {
             HostDelta::Dense { values, .. } | HostDelta::Bias(values) => dot(values, values),
@@ -563,9 +563,6 @@ mod tests {
         t.into_data().try_to_vec::<f32>().unwrap()
     }
 
-    /// Two inner steps on three episodes with their own windows, in the batch's low-rank form,
-    /// then one more window: its outputs equal each episode's materialised copy θ_0 + Δ run
-    /// alone, and so does each step's gradient (plain autodiff on the copy).
     #[test]
     fn a_low_rank_deltas_norm_equals_the_formed_matrixs() {
         // Rank 37 (over the dot's chunks and lanes, with remainders), against Δ formed.
@@ -587,6 +584,9 @@ mod tests {
         assert!((dense.squared_norm() - want).abs() <= 1e-6 * want);
     }
 
+    /// Two inner steps on three episodes with their own windows, in the batch's low-rank form,
+    /// then one more window: its outputs equal each episode's materialised copy θ_0 + Δ run
+    /// alone, and so does each step's gradient (plain autodiff on the copy).
     #[test]
     fn low_rank_adapted_batch_equals_materialised_copies() {
         let ad = Device::flex().autodiff();
