@@ -659,12 +659,26 @@ mod tests {
     use super::*;
     use crate::testutil::shipped_file as shipped;
 
-    #[test]
-    fn a_manifest_describes_its_policy_as_loading_it_does() {
+    /// An App with the shipped encoder and the shipped `policies` loaded, as the page loads them.
+    fn shipped_app(policies: &[&str]) -> App {
         let mut app = App::new();
         let text = |file: &str| String::from_utf8(shipped(file)).unwrap();
         app.load_encoder(&text("encoder.json"), &shipped("encoder.bpk"))
             .unwrap();
+        for name in policies {
+            app.load_policy(
+                &text(&format!("{name}.json")),
+                &shipped(&format!("{name}.bpk")),
+            )
+            .unwrap();
+        }
+        app
+    }
+
+    #[test]
+    fn a_manifest_describes_its_policy_as_loading_it_does() {
+        let mut app = shipped_app(&[]);
+        let text = |file: &str| String::from_utf8(shipped(file)).unwrap();
         let index: serde_json::Value = serde_json::from_str(&text("index.json")).unwrap();
         let names = index["policies"].as_array().unwrap();
         assert!(!names.is_empty());
@@ -728,17 +742,9 @@ mod tests {
 
     #[test]
     fn an_evaluation_played_in_shares_gives_the_whole_sets_report() {
-        let mut app = App::new();
-        let text = |file: &str| String::from_utf8(shipped(file)).unwrap();
-        app.load_encoder(&text("encoder.json"), &shipped("encoder.bpk"))
-            .unwrap();
         // The adaptive agent (inner steps per episode) and random (seeded per episode).
         let name = "ours-adaptive-int8";
-        app.load_policy(
-            &text(&format!("{name}.json")),
-            &shipped(&format!("{name}.bpk")),
-        )
-        .unwrap();
+        let mut app = shipped_app(&[name]);
         let limit = Some(30);
         for agent in [name, "random"] {
             let whole = app.evaluate(agent, "test", limit, |_, _| {}).unwrap();
@@ -774,16 +780,8 @@ mod tests {
 
     #[test]
     fn an_adaptive_policys_weight_copies_live_while_a_run_can_still_adapt() {
-        let mut app = App::new();
-        let text = |file: &str| String::from_utf8(shipped(file)).unwrap();
-        app.load_encoder(&text("encoder.json"), &shipped("encoder.bpk"))
-            .unwrap();
         let name = "ours-adaptive-int8";
-        app.load_policy(
-            &text(&format!("{name}.json")),
-            &shipped(&format!("{name}.bpk")),
-        )
-        .unwrap();
+        let mut app = shipped_app(&[name]);
         let held = |app: &App| !app.policies[name].copies.is_empty();
         // Test episode 118 takes inner steps; a second run of the same policy stays open
         // without stepping, so it may still adapt.
