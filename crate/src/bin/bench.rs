@@ -56,6 +56,11 @@ struct Args {
     /// formed row by row or multiplied out) and exit.
     #[arg(long)]
     optimizer: bool,
+    /// Print only the adaptive agent's cost ratios (training env step against a rounds one,
+    /// evaluation episode against its θ_0's, each pair timed alternately) on the first of
+    /// --backends, as JSON, and exit.
+    #[arg(long)]
+    adaptive: bool,
 }
 
 fn render_fps(worlds: &[Arc<World>], poses: &[(usize, Pose)], size: usize, seconds: f64) -> f64 {
@@ -185,19 +190,11 @@ fn learning_figures(
         update_ms.push(median(times));
     }
     // End to end: real episodes on 8 training scenes with a fresh encoder (features cached).
-    let train_ids: Vec<SceneId> = SceneId::all_in(Split::Train)
-        .into_iter()
-        .filter(|id| id.index <= 2)
-        .collect();
-    let train_worlds: Vec<Arc<World>> = train_ids
-        .iter()
-        .map(|&id| Arc::new(World::generate(id)))
-        .collect();
+    let train_worlds = bench_training_worlds();
     let fresh_encoder = Encoder::new(&device);
-    // Each rule from the same policy, episode stream and empty feature cache, 5 rounds of
-    // warm-up, then 15 timed ones.
-    let mut train_steps_per_s = Vec::new();
-    for rule in [UpdateRule::Mean, UpdateRule::Rounds] {
+    // The mean rule from an empty feature cache, 5 rounds of warm-up, then 15 timed ones; the
+    // rounds rule is timed beside the adaptive rounds (`adaptive_figures`).
+    let mean_steps_per_s = {
         let mut sampler = TrainingSampler::new(train_worlds.clone(), 5);
         let mut cache = FeatureCache::new(fresh_encoder.clone(), device.clone());
         let mut rng = Rng::new(4);
@@ -205,103 +202,19 @@ fn learning_figures(
         let mut p = policy.clone();
         for _ in 0..5 {
             let (loss, tape, _) = a2c_loss(&p, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-            p = apply_update(p, &mut optim, rule, loss, tape, 12, 1e-4).0;
+            p = apply_update(p, &mut optim, UpdateRule::Mean, loss, tape, 12, 1e-4).0;
         }
         let t = Instant::now();
         let mut steps = 0;
         for _ in 0..15 {
             let (loss, tape, stats) =
                 a2c_loss(&p, &mut cache, &mut sampler, &words, &mut rng, 12, &ad);
-            p = apply_update(p, &mut optim, rule, loss, tape, 12, 1e-4).0;
+            p = apply_update(p, &mut optim, UpdateRule::Mean, loss, tape, 12, 1e-4).0;
             steps += stats.steps;
-        }
-        train_steps_per_s.push(steps as f64 / t.elapsed().as_secs_f64());
-    }
-    // The same end to end for the adaptive agent (docs/ADAPTIVE.md): episodes adapting as they
-    // play, each one's meta-gradient through its inner steps, 12 steps per round; the same
-    // stream of episodes as the rounds above, 2 rounds of warm-up, 8 timed.
-    let adaptive_steps_per_s = {
-        let adaptation = spatial_nav::model::Adaptation::for_kind(kind);
-        let mut p = policy.clone().with_adaptation(adaptation, 1);
-        let mut sampler = TrainingSampler::new(train_worlds.clone(), 5);
-        let mut cache = FeatureCache::new(fresh_encoder.clone(), device.clone());
-        let mut rng = Rng::new(4);
-        let mut optim = Amsgrad::savn();
-        let settings = MetaSettings {
-            alpha: adaptation.alpha,
-            epsilon: META_EPSILON,
-            second_order: SecondOrder::All,
-        };
-        let mut round = |p: Policy, cache: &mut FeatureCache| {
-            let frozen = p.valid();
-            let (played, stats) =
-                adaptive_rollout(&frozen, cache, &mut sampler, &words, &mut rng, 12, &device);
-            let metas = meta_gradients(&frozen, &played, settings, &ad);
-            let grads = meta_round_gradients(&metas, &parameter_shapes(&frozen));
-            (optim.step(1e-4, p, &grads), stats.steps)
-        };
-        for _ in 0..2 {
-            p = round(p, &mut cache).0;
-        }
-        let t = Instant::now();
-        let mut steps = 0;
-        for _ in 0..8 {
-            let (next, n) = round(p, &mut cache);
-            p = next;
-            steps += n;
         }
         steps as f64 / t.elapsed().as_secs_f64()
     };
-    // Evaluation with and without test-time adaptation: the shipped encoder and ours-adaptive
-    // (adapting, and at its θ_0), on the first 100 test episodes in batches of 25, features
-    // cached beforehand.
-    let eval_ms = {
-        use spatial_nav::artifacts::{load_encoder, load_policy, Manifest};
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
-        let read = |name: &str| {
-            let m = Manifest::from_json(
-                &std::fs::read_to_string(dir.join(format!("{name}.json")))
-                    .unwrap_or_else(|e| panic!("{name}.json: {e}")),
-            )
-            .unwrap_or_else(|e| panic!("{e}"));
-            let b = std::fs::read(dir.join(format!("{name}.bpk")))
-                .unwrap_or_else(|e| panic!("{name}.bpk: {e}"));
-            (m, b)
-        };
-        let (em, eb) = read("encoder");
-        let (pm, pb) = read("ours-adaptive");
-        let adaptive =
-            load_policy(&pm, &pb, None, words.id(), &device).unwrap_or_else(|e| panic!("{e}"));
-        let set = fixed_set(Split::Test).unwrap_or_else(|e| panic!("{e}"));
-        let episodes: Vec<_> = set.episodes.iter().take(100).cloned().collect();
-        let worlds: std::collections::HashMap<SceneId, Arc<World>> = episodes
-            .iter()
-            .map(|e| (e.scene, Arc::new(World::generate(e.scene))))
-            .collect();
-        let mut cache = FeatureCache::new(
-            load_encoder(&em, &eb, &device).unwrap_or_else(|e| panic!("{e}")),
-            device.clone(),
-        );
-        let run = |adapt: bool, cache: &mut FeatureCache| {
-            let t = Instant::now();
-            spatial_nav::rollout::run_policy_episodes(
-                &adaptive,
-                adapt,
-                cache,
-                &words,
-                &worlds,
-                &episodes,
-                0,
-                0,
-                25,
-                &device,
-                |_| {},
-            );
-            t.elapsed().as_secs_f64() * 1000.0 / episodes.len() as f64
-        };
-        run(true, &mut cache);
-        [run(false, &mut cache), run(true, &mut cache)]
-    };
+    let adaptive = adaptive_figures(&policy, &fresh_encoder, &train_worlds, &device);
     // The same end to end with A3C: 2 asynchronous workers of 6 episodes each (one per core).
     let a3c_steps_per_s = {
         use spatial_nav::a2c::{a3c_worker, A3cRecipe, A3cShared, A3cWorker};
@@ -413,17 +326,14 @@ fn learning_figures(
         (p("train_env_steps_per_s_ceiling"), ceiling),
         (p("a2c_update_ms"), update_ms[0]),
         (p("a2c_update_ms_rounds"), update_ms[1]),
-        (p("train_env_steps_per_s"), train_steps_per_s[0]),
-        (p("train_env_steps_per_s_rounds"), train_steps_per_s[1]),
+        (p("train_env_steps_per_s"), mean_steps_per_s),
         (p("train_env_steps_per_s_a3c_2x6"), a3c_steps_per_s),
-        (p("adaptive_train_env_steps_per_s"), adaptive_steps_per_s),
-        (p("eval_ms_per_episode"), eval_ms[0]),
-        (p("adaptive_eval_ms_per_episode"), eval_ms[1]),
         (p("policy_step_ms"), median(times[0].clone())),
         (p("policy_step_render_ms"), median(times[1].clone())),
         (p("policy_step_encode_ms"), median(times[2].clone())),
         (p("policy_step_policy_ms"), median(times[3].clone())),
     ];
+    figures.extend(adaptive.into_iter().map(|(name, v)| (p(name), v)));
     for (m, ms) in lstm_products {
         figures.push((p(&format!("lstm_product_ms_m{m}")), ms));
     }
@@ -431,6 +341,178 @@ fn learning_figures(
         figures.push((p(&name), ms));
     }
     figures
+}
+
+/// The end-to-end figures' 8 training scenes: each room's scenes 1 and 2.
+fn bench_training_worlds() -> Vec<Arc<World>> {
+    SceneId::all_in(Split::Train)
+        .into_iter()
+        .filter(|id| id.index <= 2)
+        .map(|id| Arc::new(World::generate(id)))
+        .collect()
+}
+
+/// The adaptive agent's costs beside the non-adaptive ones they are held to (an adaptive
+/// training env step at most 2.5× a rounds one; test-time adaptation adding at most 50% to an
+/// evaluation episode), each pair timed alternately so that both sides of a ratio see the same
+/// machine: measured minutes apart, a neighbour's load had moved the rounds figure by ±25%.
+fn adaptive_figures(
+    policy: &Policy,
+    encoder: &Encoder,
+    train_worlds: &[Arc<World>],
+    device: &Device,
+) -> Vec<(&'static str, f64)> {
+    let words = WordVectors::builtin();
+    let ad = device.clone().autodiff();
+    // Training: rounds updates and adaptive rounds (docs/ADAPTIVE.md: episodes adapting as
+    // they play, each one's meta-gradient through its inner steps, 12 steps per round), each
+    // from `policy` with its own copy of one episode stream and its own feature cache.
+    let mut rounds_update = {
+        let mut p = Some(policy.clone());
+        let mut sampler = TrainingSampler::new(train_worlds.to_vec(), 5);
+        let mut cache = FeatureCache::new(encoder.clone(), device.clone());
+        let (mut rng, mut optim) = (Rng::new(4), Amsgrad::savn());
+        let (words, ad) = (&words, &ad);
+        move || {
+            let t = Instant::now();
+            let q = p.take().expect("policy between updates");
+            let (loss, tape, stats) =
+                a2c_loss(&q, &mut cache, &mut sampler, words, &mut rng, 12, ad);
+            p = Some(apply_update(q, &mut optim, UpdateRule::Rounds, loss, tape, 12, 1e-4).0);
+            (stats.steps, t.elapsed().as_secs_f64())
+        }
+    };
+    let mut adaptive_round = {
+        let adaptation = spatial_nav::model::Adaptation::for_kind(policy.config.kind);
+        let mut p = Some(policy.clone().with_adaptation(adaptation, 1));
+        let mut sampler = TrainingSampler::new(train_worlds.to_vec(), 5);
+        let mut cache = FeatureCache::new(encoder.clone(), device.clone());
+        let (mut rng, mut optim) = (Rng::new(4), Amsgrad::savn());
+        let settings = MetaSettings {
+            alpha: adaptation.alpha,
+            epsilon: META_EPSILON,
+            second_order: SecondOrder::All,
+        };
+        let (words, ad) = (&words, &ad);
+        move || {
+            let t = Instant::now();
+            let q = p.take().expect("policy between rounds");
+            let frozen = q.valid();
+            let (played, stats) = adaptive_rollout(
+                &frozen,
+                &mut cache,
+                &mut sampler,
+                words,
+                &mut rng,
+                12,
+                device,
+            );
+            let metas = meta_gradients(&frozen, &played, settings, ad);
+            let grads = meta_round_gradients(&metas, &parameter_shapes(&frozen));
+            p = Some(optim.step(1e-4, q, &grads));
+            (stats.steps, t.elapsed().as_secs_f64())
+        }
+    };
+    // Warm-up (the feature caches fill), then 8 turns of two rounds updates and one adaptive
+    // round (about equal time).
+    for _ in 0..5 {
+        rounds_update();
+    }
+    for _ in 0..2 {
+        adaptive_round();
+    }
+    let (mut plain, mut adapted) = ((0usize, 0.0f64), (0usize, 0.0f64));
+    let mut turn_ratios = Vec::new();
+    for _ in 0..8 {
+        let (s1, t1) = rounds_update();
+        let (s2, t2) = rounds_update();
+        let (sa, ta) = adaptive_round();
+        turn_ratios.push((ta / sa as f64) / ((t1 + t2) / (s1 + s2) as f64));
+        plain = (plain.0 + s1 + s2, plain.1 + t1 + t2);
+        adapted = (adapted.0 + sa, adapted.1 + ta);
+    }
+    let rate = |(steps, secs): (usize, f64)| steps as f64 / secs;
+    // Evaluation with and without test-time adaptation: the shipped encoder and ours-adaptive
+    // (adapting, and at its θ_0), on the first 100 test episodes in batches of 25, features
+    // cached by a first adapting pass; then 3 turns of θ_0 and adapting.
+    use spatial_nav::artifacts::{load_encoder, load_policy, Manifest};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/weights");
+    let read = |name: &str| {
+        let m = Manifest::from_json(
+            &std::fs::read_to_string(dir.join(format!("{name}.json")))
+                .unwrap_or_else(|e| panic!("{name}.json: {e}")),
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        let b = std::fs::read(dir.join(format!("{name}.bpk")))
+            .unwrap_or_else(|e| panic!("{name}.bpk: {e}"));
+        (m, b)
+    };
+    let (em, eb) = read("encoder");
+    let (pm, pb) = read("ours-adaptive");
+    let shipped = load_policy(&pm, &pb, None, words.id(), device).unwrap_or_else(|e| panic!("{e}"));
+    let set = fixed_set(Split::Test).unwrap_or_else(|e| panic!("{e}"));
+    let episodes: Vec<_> = set.episodes.iter().take(100).cloned().collect();
+    let worlds: std::collections::HashMap<SceneId, Arc<World>> = episodes
+        .iter()
+        .map(|e| (e.scene, Arc::new(World::generate(e.scene))))
+        .collect();
+    let mut cache = FeatureCache::new(
+        load_encoder(&em, &eb, device).unwrap_or_else(|e| panic!("{e}")),
+        device.clone(),
+    );
+    // One pass: (seconds, env steps).
+    let mut run = |adapt: bool| {
+        let t = Instant::now();
+        let played = spatial_nav::rollout::run_policy_episodes(
+            &shipped,
+            adapt,
+            &mut cache,
+            &words,
+            &worlds,
+            &episodes,
+            0,
+            0,
+            25,
+            device,
+            |_| {},
+        );
+        let steps: usize = played.iter().map(|(_, actions)| actions.len()).sum();
+        (t.elapsed().as_secs_f64(), steps)
+    };
+    run(true);
+    let (mut theta0, mut adapting) = ((0.0f64, 0usize), (0.0f64, 0usize));
+    for _ in 0..3 {
+        let (t0, s0) = run(false);
+        let (ta, sa) = run(true);
+        theta0 = (theta0.0 + t0, theta0.1 + s0);
+        adapting = (adapting.0 + ta, adapting.1 + sa);
+    }
+    let per_episode = |secs: f64| secs * 1000.0 / (3 * episodes.len()) as f64;
+    let per_episode_steps = |steps: usize| steps as f64 / (3 * episodes.len()) as f64;
+    vec![
+        ("train_env_steps_per_s_rounds", rate(plain)),
+        ("adaptive_train_env_steps_per_s", rate(adapted)),
+        (
+            "adaptive_train_step_cost_ratio",
+            rate(plain) / rate(adapted),
+        ),
+        (
+            "adaptive_train_step_cost_ratio_min",
+            turn_ratios.iter().copied().fold(f64::INFINITY, f64::min),
+        ),
+        (
+            "adaptive_train_step_cost_ratio_max",
+            turn_ratios.iter().copied().fold(0.0, f64::max),
+        ),
+        ("eval_ms_per_episode", per_episode(theta0.0)),
+        ("adaptive_eval_ms_per_episode", per_episode(adapting.0)),
+        ("adaptive_eval_episode_cost_ratio", adapting.0 / theta0.0),
+        ("eval_steps_per_episode", per_episode_steps(theta0.1)),
+        (
+            "adaptive_eval_steps_per_episode",
+            per_episode_steps(adapting.1),
+        ),
+    ]
 }
 
 /// `--backends`: the comma-separated backends, each flex or ndarray (none: skip).
@@ -468,6 +550,24 @@ fn main() {
         for (name, ms) in optimizer_figures(args.model) {
             println!("{name} {ms:.1}");
         }
+        return;
+    }
+    if args.adaptive {
+        let backend = args.backends.0.first().map_or("flex", String::as_str);
+        let device = backend_device(backend).unwrap_or_else(|e| panic!("{e}"));
+        let words = WordVectors::builtin();
+        let config = ModelConfig::new(args.model, FEATURE_DIM, words.dim());
+        let policy = Policy::new(config, 1, &device.clone().autodiff());
+        let figures: BTreeMap<String, f64> = adaptive_figures(
+            &policy,
+            &Encoder::new(&device),
+            &bench_training_worlds(),
+            &device,
+        )
+        .into_iter()
+        .map(|(name, v)| (format!("{name}_{backend}"), v))
+        .collect();
+        print_figures(&figures, args.json.as_deref());
         return;
     }
     let ids = SceneId::all_in(Split::Test);
@@ -560,10 +660,15 @@ fn main() {
             figures.insert(name, value);
         }
     }
-    let json = serde_json::to_string_pretty(&figures).expect("figures serialise");
-    println!("{json}");
-    if let Some(path) = args.json {
-        std::fs::write(&path, json + "\n")
+    print_figures(&figures, args.json.as_deref());
+}
+
+/// The figures as JSON on stdout, and into `json` when given.
+fn print_figures(figures: &BTreeMap<String, f64>, json: Option<&std::path::Path>) {
+    let text = serde_json::to_string_pretty(figures).expect("figures serialise");
+    println!("{text}");
+    if let Some(path) = json {
+        std::fs::write(path, text + "\n")
             .unwrap_or_else(|e| panic!("cannot write {}: {e}", path.display()));
     }
 }
