@@ -23,12 +23,16 @@
 # test.json). A finished run (test.json present) is skipped; a run cut off, or stopped by the
 # cap before its budget, resumes from its last checkpoint.
 #
-# The adaptive rows, SAVN (`savn`: the baseline with SAVN's inner steps and learned loss) and
-# Ours (A2C) (`ours-adaptive`), are the paper's systems. Each starts from the same seed's finished
-# non-adaptive run (baseline-s<seed>, ours-s<seed>; trained first when missing) and trains on with
-# `--adapt --update rounds` for ADAPT_MINUTES (30) of wall time, no curriculum, validating every
-# 900 episodes; its best validation is tested. A cut run resumes with the minutes its checkpoint
-# has left. The encoder is $ENCODER/encoder.*
+# The adaptive rows are the paper's systems: SAVN (`savn`: the baseline with SAVN's inner steps
+# and learned loss), Ours (A2C) (`ours-adaptive`), Ours (A3C) (`ours-a3c`) and Table 2's adaptive
+# ablations (`no-target-adaptive`, `no-action-adaptive`, `no-memory-adaptive`, `beta1-adaptive`,
+# `mha-adaptive`). Each starts from the same seed's finished non-adaptive run of its model
+# (baseline-s<seed>, ours-s<seed>, no-target-s<seed>, ...; trained first when missing) and trains
+# on with `--adapt --update rounds` for ADAPT_MINUTES (30) of wall time, no curriculum,
+# validating every 900 episodes; its best validation is tested. Ours (A3C) starts from ours-s<seed>
+# too, as Ours (A2C) does, and differs from it only in its adaptive phase's runner: 2
+# asynchronous workers of 6 episodes each (SAVN's A3C) in place of rounds of 12. A cut run
+# resumes with the minutes its checkpoint has left. The encoder is $ENCODER/encoder.*
 # (default web/weights), shared by all systems (frozen, as the paper's ResNet18). Random and Oracle need no training.
 # JOBS=2 runs two trainings at once, one core each (RAYON_NUM_THREADS=1; A3C's two workers get
 # two); JOBS=1 runs one at a time on both cores.
@@ -45,10 +49,10 @@ ROOT=${ROOT:-runs/reproduce}
 ENCODER=${ENCODER:-web/weights}                # folder holding the frozen encoder.json + .bpk
 # The paper's rows: seeds 1 and 2 for ours, the baseline and their adaptive rows (savn,
 # ours-adaptive) and for Table 3's detector setting (org, ours-org: Du et al.'s ORG and ours on
-# it, on degraded detections), seed 1 for the ablations and for
-# ours-a3c (ours trained by 2 asynchronous workers of 6 episodes each; it uses both cores, so it
-# runs alone, after the others).
-SYSTEMS=${SYSTEMS:-"ours baseline savn ours-adaptive scene-prior no-target no-action no-memory beta1 mha concat org ours-org ours-a3c"}
+# it, on degraded detections), seed 1 (ABLATION_SEEDS) for Scene Prior, Ours (A3C), concat and
+# the adaptive ablations (with the non-adaptive runs they start from). The adaptive runs go one
+# at a time on both cores, after the others.
+SYSTEMS=${SYSTEMS:-"ours baseline savn ours-adaptive scene-prior no-target-adaptive no-action-adaptive no-memory-adaptive beta1-adaptive mha-adaptive concat org ours-org ours-a3c"}
 SEEDS=${SEEDS:-"1 2"}
 ABLATION_SEEDS=${ABLATION_SEEDS:-"1"}
 
@@ -71,8 +75,7 @@ trained_episodes() {  # run-dir: the episodes its last checkpoint has trained (0
 }
 
 one_run() {  # system seed
-  local system=$1 seed=$2 dir="$ROOT/$1-s$2" model=$1 extra=() threads=$((JOBS > 1 ? 1 : 2))
-  if [ "$system" = ours-a3c ]; then model=ours; extra=(--workers 2 --envs 6); threads=2; fi
+  local system=$1 seed=$2 dir="$ROOT/$1-s$2" model=$1 threads=$((JOBS > 1 ? 1 : 2))
   if [ -s "$dir/test.json" ]; then echo "$system seed $seed: done ($dir/test.json)"; return 0; fi
   mkdir -p "$dir/weights"
   cp "$ENCODER/encoder.json" "$ENCODER/encoder.bpk" "$dir/weights/"
@@ -82,7 +85,7 @@ one_run() {  # system seed
   RAYON_NUM_THREADS=$threads "$train_bin" --stage policy --model "$model" --seed "$seed" \
     --episodes "$EPISODES" --curriculum "$CURRICULUM" --val-every "$VAL_EVERY" \
     --max-minutes "$MINUTES" --out "$dir/weights" --run-dir "$dir/run" \
-    "${extra[@]}" "${resume[@]}" >>"$dir/train.log" 2>&1
+    "${resume[@]}" >>"$dir/train.log" 2>&1
   # A run the time cap stopped short of the budget is not tested yet: the next call resumes it.
   local trained
   trained=$(trained_episodes "$dir/run")
@@ -107,9 +110,17 @@ elapsed_minutes() {  # run-dir: the wall minutes its last checkpoint has trained
   awk -v s="$s" 'BEGIN { printf "%.3f", s / 60 }'
 }
 
-one_adaptive_run() {  # system (savn | ours-adaptive) seed
-  local system=$1 seed=$2 dir="$ROOT/$1-s$2" model base threads=2  # one at a time
-  case $system in savn) model=baseline ;; ours-adaptive) model=ours ;; esac
+is_adaptive() {  # system: whether it is one of the adaptive rows
+  case $1 in savn|ours-a3c|*-adaptive) return 0 ;; *) return 1 ;; esac
+}
+
+one_adaptive_run() {  # system (savn | ours-a3c | <model>-adaptive) seed
+  local system=$1 seed=$2 dir="$ROOT/$1-s$2" model base threads=2 runner=() exported=$1  # one at a time
+  case $system in
+    savn) model=baseline ;;
+    ours-a3c) model=ours; runner=(--workers 2 --envs 6); exported=ours-adaptive ;;
+    *) model=${system%-adaptive} ;;
+  esac
   base="$ROOT/$model-s$seed"
   if [ -s "$dir/test.json" ]; then echo "$system seed $seed: done ($dir/test.json)"; return 0; fi
   if [ ! -s "$base/test.json" ]; then
@@ -126,15 +137,16 @@ one_adaptive_run() {  # system (savn | ours-adaptive) seed
     RAYON_NUM_THREADS=$threads "$train_bin" --stage policy --model "$model" --seed "$seed" \
       --adapt --update rounds --curriculum 0 --val-every 75 --episodes 1000000 \
       --max-minutes "$left" --out "$dir/weights" --run-dir "$dir/run" "${start[@]}" \
-      >>"$dir/train.log" 2>&1 || return 1
+      "${runner[@]}" >>"$dir/train.log" 2>&1 || return 1
   fi
-  test_run "$dir" "$system"
+  test_run "$dir" "$exported"
 }
 
 # A run tested before its budget was reached (an older script tested what the cap had stopped)
 # is not a row: it resumes.
 for dir in "$ROOT"/*/; do
-  case $(basename "$dir") in savn-s*|ours-adaptive-s*) continue ;; esac  # trained by minutes
+  name=$(basename "$dir")
+  if is_adaptive "${name%-s*}"; then continue; fi  # trained by minutes
   if [ -s "$dir/test.json" ] && [ "$(trained_episodes "$dir/run")" -lt "$EPISODES" ]; then
     echo "$(basename "$dir"): tested at $(trained_episodes "$dir/run") of $EPISODES episodes; dropped, to resume"
     rm -f "$dir/test.json" "$dir/test.md"
@@ -143,10 +155,12 @@ done
 
 runs=()
 [ "${TABLES_ONLY:-0}" = 1 ] && SYSTEMS=""
+seeds_of() {  # system: the seeds it runs with
+  case $1 in ours|baseline|savn|ours-adaptive|org|ours-org) echo "$SEEDS" ;; *) echo "$ABLATION_SEEDS" ;; esac
+}
 for system in $SYSTEMS; do
-  case $system in ours-a3c|savn|ours-adaptive) continue ;; esac
-  case $system in ours|baseline|org|ours-org) seeds=$SEEDS ;; *) seeds=$ABLATION_SEEDS ;; esac
-  for seed in $seeds; do runs+=("$system $seed"); done
+  if is_adaptive "$system"; then continue; fi
+  for seed in $(seeds_of "$system"); do runs+=("$system $seed"); done
 done
 # Failed runs are counted and named; the tables are still written from the others, and the script
 # then exits non-zero.
@@ -167,14 +181,10 @@ for pid in "${!run_of[@]}"; do
   wait "$pid" || failed+=("${run_of[$pid]}")
 done
 # The adaptive rows after the runs they start from, one at a time on both cores.
-for system in savn ours-adaptive; do
-  case " $SYSTEMS " in
-    *" $system "*) for seed in $SEEDS; do one_adaptive_run "$system" "$seed" || failed+=("$system $seed"); done ;;
-  esac
+for system in $SYSTEMS; do
+  is_adaptive "$system" || continue
+  for seed in $(seeds_of "$system"); do one_adaptive_run "$system" "$seed" || failed+=("$system $seed"); done
 done
-case " $SYSTEMS " in
-  *" ours-a3c "*) for seed in $ABLATION_SEEDS; do one_run ours-a3c "$seed" || failed+=("ours-a3c $seed"); done ;;
-esac
 
 "$eval_bin" --tables "$ROOT" --curves "$ROOT/validation_curves.svg" | tee "$ROOT/tables.md"
 

@@ -399,11 +399,18 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<(RunResult, Option<PathB
             .rsplit_once("-s")
             .and_then(|(s, n)| n.parse::<u64>().ok().map(|n| (s.to_string(), n)))
             .ok_or_else(|| format!("{} is not named <system>-s<seed>", run_dir.display()))?;
-        let model = system.strip_suffix("-a3c").unwrap_or(&system);
-        let manifest =
-            std::fs::read_to_string(run_dir.join("weights").join(format!("{model}.json")))
+        // Ours (A3C) adapts, so its weights are named ours-adaptive (ours before 2026-12-21's
+        // grid, when that row trained non-adaptive).
+        let exported: &[&str] = if system == "ours-a3c" {
+            &["ours-adaptive", "ours"]
+        } else {
+            &[system.as_str()]
+        };
+        let manifest = exported.iter().find_map(|name| {
+            std::fs::read_to_string(run_dir.join("weights").join(format!("{name}.json")))
                 .ok()
-                .and_then(|t| spatial_nav::artifacts::Manifest::from_json(&t).ok());
+                .and_then(|t| spatial_nav::artifacts::Manifest::from_json(&t).ok())
+        });
         // A run folder's checkpoint progress, or the published copy beside its log.
         let progress = ["checkpoint/progress.json", "progress.json"]
             .iter()

@@ -14,8 +14,9 @@ pub struct PaperRow {
     pub numbers: Option<[f64; 4]>,
 }
 
-/// The systems in the order the paper's tables list them; `system` is our `--model` name
-/// (`ours-a3c` for ours trained with A3C).
+/// The systems in the order the paper's tables list them; `system` is the run's name: the
+/// policy's (`ModelConfig::name`: "ours", "savn", "no-target-adaptive", ...), or `ours-a3c` for
+/// ours adapting under A3C.
 pub const PAPER_ROWS: &[PaperRow] = &[
     PaperRow {
         system: "random",
@@ -74,31 +75,31 @@ pub const PAPER_ROWS: &[PaperRow] = &[
         numbers: Some(SAVN),
     },
     PaperRow {
-        system: "mha",
+        system: "mha-adaptive",
         label: "Ours (MHA)",
         table: 2,
         numbers: Some([9.80, 30.70, 8.29, 20.36]),
     },
     PaperRow {
-        system: "no-target",
+        system: "no-target-adaptive",
         label: "Ours w/o p_g",
         table: 2,
         numbers: Some([9.41, 29.60, 7.93, 19.01]),
     },
     PaperRow {
-        system: "no-action",
+        system: "no-action-adaptive",
         label: "Ours w/o p_a",
         table: 2,
         numbers: Some([14.41, 41.00, 13.07, 29.64]),
     },
     PaperRow {
-        system: "no-memory",
+        system: "no-memory-adaptive",
         label: "Ours w/o p_m",
         table: 2,
         numbers: Some([15.39, 45.60, 14.07, 33.08]),
     },
     PaperRow {
-        system: "beta1",
+        system: "beta1-adaptive",
         label: "Ours β=1",
         table: 2,
         numbers: Some([13.88, 38.80, 11.30, 26.35]),
@@ -109,6 +110,8 @@ pub const PAPER_ROWS: &[PaperRow] = &[
         table: 2,
         numbers: Some(OURS_A2C),
     },
+    // Extra rows: the non-adaptive runs the adaptive ablations start from, and concat (ours
+    // with the three attended inputs concatenated, not in the paper).
     PaperRow {
         system: "ours",
         label: "Ours, non-adaptive (extra)",
@@ -116,8 +119,38 @@ pub const PAPER_ROWS: &[PaperRow] = &[
         numbers: None,
     },
     PaperRow {
+        system: "mha",
+        label: "Ours (MHA), non-adaptive (extra)",
+        table: 2,
+        numbers: None,
+    },
+    PaperRow {
+        system: "no-target",
+        label: "Ours w/o p_g, non-adaptive (extra)",
+        table: 2,
+        numbers: None,
+    },
+    PaperRow {
+        system: "no-action",
+        label: "Ours w/o p_a, non-adaptive (extra)",
+        table: 2,
+        numbers: None,
+    },
+    PaperRow {
+        system: "no-memory",
+        label: "Ours w/o p_m, non-adaptive (extra)",
+        table: 2,
+        numbers: None,
+    },
+    PaperRow {
+        system: "beta1",
+        label: "Ours β=1, non-adaptive (extra)",
+        table: 2,
+        numbers: None,
+    },
+    PaperRow {
         system: "concat",
-        label: "Concat (3×3136 into the LSTM)",
+        label: "Concat (3×3136 into the LSTM), non-adaptive (extra)",
         table: 2,
         numbers: None,
     },
@@ -505,6 +538,31 @@ mod tests {
         assert!(md.contains(
             "| Baseline, non-adaptive (extra) | 1 | 7 | 120 | 100 | 1.50 | 9.00 | 4.00 | 8.00 |"
         ), "{md}");
+    }
+
+    /// Table 2's rows with the paper's numbers are the adaptive ablations; the non-adaptive runs
+    /// they start from are extra rows without the paper's numbers.
+    #[test]
+    fn table_2s_paper_rows_are_the_adaptive_ablations() {
+        let md = tables_markdown(&[
+            run("no-target-adaptive", 1, 30.0),
+            run("no-target", 1, 20.0),
+        ]);
+        assert!(
+            md.contains("| Ours w/o p_g | 1 | 7 | 120 | 100 | 1.50 | 31.00 | "),
+            "{md}"
+        );
+        assert!(md.contains("| 9.41 | 29.60 | 7.93 | 19.01 |\n"), "{md}");
+        assert!(
+            md.contains(
+                "| Ours w/o p_g, non-adaptive (extra) | 1 | 7 | 120 | 100 | 1.50 | 21.00 | "
+            ),
+            "{md}"
+        );
+        assert!(
+            md.contains("| Ours w/o p_a, non-adaptive (extra) | not run |"),
+            "{md}"
+        );
     }
 
     /// Table 3 gives ours on ORG's gain over ORG in points and relative, beside the paper's,
