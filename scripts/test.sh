@@ -42,12 +42,14 @@ apt_install() {
   "${sudo[@]}" apt-get update -qq || return 1
   "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$@" >/dev/null || return 1
 }
-# Chromium, shellcheck and playwright-core install (network and disk) while the builds below use
-# the cores; one apt call, so that no two hold dpkg's lock.
+# Chromium, shellcheck, Mesa's software Vulkan driver (lavapipe, for the wgpu backend's tests)
+# and playwright-core install (network and disk) while the builds below use the cores; one apt
+# call, so that no two hold dpkg's lock.
 install_browser() {
   local missing=()
   command -v chromium >/dev/null 2>&1 || missing+=(chromium)
   command -v shellcheck >/dev/null 2>&1 || missing+=(shellcheck)
+  compgen -G "/usr/share/vulkan/icd.d/lvp_icd.*.json" >/dev/null || missing+=(mesa-vulkan-drivers)
   if [ "${#missing[@]}" -gt 0 ]; then
     apt_install "${missing[@]}" || return 1
   fi
@@ -282,6 +284,23 @@ step "page in Chromium (tests/browser.mjs)"
 wait "$browser_install" || { cat target/browser-install.log; fail "installing chromium / shellcheck / playwright-core failed"; }
 
 CHROMIUM="$(command -v chromium)" node tests/browser.mjs target/browser dist
+
+step "wgpu backend on Mesa's lavapipe: parity with flex, and a 24-episode training"
+# The tests that need an adapter are #[ignore]d in a plain `cargo test`; here lavapipe is one.
+cargo test --release --lib -- --ignored wgpu
+wgpu_out="$smoke/wgpu-weights"
+mkdir -p "$wgpu_out"
+cp web/weights/encoder.json web/weights/encoder.bpk "$wgpu_out/"
+wgpu_train() { cargo run --release --quiet --bin train -- --stage policy --scenes-per-room 1 --val-every 2 \
+  --val-episodes 8 --out "$wgpu_out" --run-dir "${run_dir:-$smoke/wgpu}" "$@"; }
+wgpu_train --backend wgpu-cpu --episodes 24 >/dev/null
+[ -s "$wgpu_out/ours.bpk" ] || fail "the wgpu-cpu smoke run exported no weights"
+cargo run --release --quiet --bin eval -- --backend wgpu-cpu --agent model \
+  --weights "$wgpu_out/ours.json" --sample 4 >/dev/null || fail "eval on wgpu-cpu failed"
+# Without a GPU (CI has none) --backend wgpu names what it looked for; with one, it trains.
+if ! out=$(run_dir="$smoke/wgpu-gpu" wgpu_train --backend wgpu --episodes 12 2>&1); then
+  echo "$out" | grep -q "no GPU adapter" || { echo "unexpected error text: $out" >&2; exit 1; }
+fi
 
 step "shellcheck (scripts/*.sh, .ci/run)"
 shellcheck scripts/*.sh .ci/run

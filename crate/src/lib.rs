@@ -16,7 +16,7 @@ pub mod sim;
 
 pub use draw::{figures, image, plot, results, topdown};
 #[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
-pub use learn::{a2c, amsgrad, checkpoint, meta};
+pub use learn::{a2c, amsgrad, backend, checkpoint, meta};
 #[cfg(feature = "learn")]
 pub use learn::{adapt, artifacts, encoder, model, probe, quantise, rollout, tape};
 pub use learn::{returns, words};

@@ -6,10 +6,11 @@
 use burn::prelude::*;
 use burn::tensor::TensorData;
 use clap::Parser;
-use spatial_nav::a2c::{a2c_loss, apply_update, backend_device, synthetic_loss, UpdateRule};
+use spatial_nav::a2c::{a2c_loss, apply_update, synthetic_loss, UpdateRule};
 use spatial_nav::adapt::parameter_shapes;
 use spatial_nav::agents::OracleAgent;
 use spatial_nav::amsgrad::Amsgrad;
+use spatial_nav::backend::{backend_device, BACKENDS};
 use spatial_nav::checksum::{checksum_poses, checksum_worlds, render_checksum};
 use spatial_nav::encoder::{Encoder, FEATURE_DIM};
 use spatial_nav::env::{Env, EnvConfig};
@@ -43,7 +44,7 @@ struct Args {
     #[arg(long, default_value_t = 2.0)]
     seconds: f64,
     /// Also measure the learning figures (A2C update, end-to-end training, policy step) on
-    /// these backends, comma-separated (flex, ndarray); empty to skip.
+    /// these backends, comma-separated (flex, ndarray, wgpu, wgpu-cpu); empty to skip.
     #[arg(long, default_value = "flex,ndarray", value_parser = parse_backends)]
     backends: Backends,
     /// Model for the learning figures.
@@ -168,7 +169,7 @@ fn learning_figures(
     test_worlds: &[Arc<World>],
     test_ids: &[SceneId],
 ) -> Vec<(String, f64)> {
-    let device = backend_device(backend).unwrap_or_else(|e| panic!("{e}"));
+    let device = device_or_exit(backend);
     let words = WordVectors::builtin();
     let ad = device.clone().autodiff();
     let config = ModelConfig::new(kind, FEATURE_DIM, words.dim());
@@ -515,7 +516,7 @@ fn adaptive_figures(
     ]
 }
 
-/// `--backends`: the comma-separated backends, each flex or ndarray (none: skip).
+/// `--backends`: the comma-separated backends, each one of `BACKENDS` (none: skip).
 #[derive(Clone, Debug)]
 struct Backends(Vec<String>);
 
@@ -525,12 +526,10 @@ fn parse_backends(s: &str) -> Result<Backends, String> {
         .filter(|b| !b.is_empty())
         .map(String::from)
         .collect();
-    match names
-        .iter()
-        .find(|b| !["flex", "ndarray"].contains(&b.as_str()))
-    {
+    match names.iter().find(|b| !BACKENDS.contains(&b.as_str())) {
         Some(bad) => Err(format!(
-            "unknown backend '{bad}' (expected flex or ndarray)"
+            "unknown backend '{bad}' (expected one of {})",
+            BACKENDS.join(", ")
         )),
         None => Ok(Backends(names)),
     }
@@ -554,7 +553,7 @@ fn main() {
     }
     if args.adaptive {
         let backend = args.backends.0.first().map_or("flex", String::as_str);
-        let device = backend_device(backend).unwrap_or_else(|e| panic!("{e}"));
+        let device = device_or_exit(backend);
         let words = WordVectors::builtin();
         let config = ModelConfig::new(args.model, FEATURE_DIM, words.dim());
         let policy = Policy::new(config, 1, &device.clone().autodiff());
@@ -661,6 +660,14 @@ fn main() {
         }
     }
     print_figures(&figures, args.json.as_deref());
+}
+
+/// The device of `backend`, or its error on stderr and exit status 2 (a missing adapter).
+fn device_or_exit(backend: &str) -> Device {
+    backend_device(backend).unwrap_or_else(|e| {
+        eprintln!("bench: {e}");
+        std::process::exit(2)
+    })
 }
 
 /// The figures as JSON on stdout, and into `json` when given.

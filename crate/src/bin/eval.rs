@@ -102,8 +102,9 @@ struct EpisodeArgs {
     /// Expected model kind of --weights (refused if the weights are another model).
     #[arg(long, value_parser = spatial_nav::model::ModelKind::parse)]
     model: Option<spatial_nav::model::ModelKind>,
-    /// Compute backend for --agent model (and --probe-encoder): flex or ndarray.
-    #[arg(long, default_value = "flex", value_parser = ["flex", "ndarray"])]
+    /// Compute backend for --agent model (and --probe-encoder): flex or ndarray on the CPU,
+    /// wgpu on a GPU, wgpu-cpu on a software adapter (Mesa's lavapipe).
+    #[arg(long, default_value = "flex", value_parser = spatial_nav::backend::BACKENDS)]
     backend: String,
     /// Episodes run in lockstep through the policy (--agent model).
     #[arg(long, default_value_t = 25)]
@@ -149,8 +150,9 @@ struct ProbeArgs {
     /// Also write `{"target_visibility_auc", "per_target", "depth_mae_m", "frames"}` here.
     #[arg(long, value_name = "PATH")]
     json: Option<PathBuf>,
-    /// Compute backend: flex or ndarray.
-    #[arg(long, default_value = "flex", value_parser = ["flex", "ndarray"])]
+    /// Compute backend: flex or ndarray on the CPU, wgpu on a GPU, wgpu-cpu on a software
+    /// adapter (Mesa's lavapipe).
+    #[arg(long, default_value = "flex", value_parser = spatial_nav::backend::BACKENDS)]
     backend: String,
 }
 
@@ -494,7 +496,7 @@ fn probe(args: ProbeArgs) -> Result<(), String> {
     let m = spatial_nav::artifacts::Manifest::from_json(&text)?;
     let bpk = manifest_path.with_extension("bpk");
     let bytes = std::fs::read(&bpk).map_err(|e| format!("cannot read {}: {e}", bpk.display()))?;
-    let device = spatial_nav::a2c::backend_device(&args.backend)?;
+    let device = spatial_nav::backend::backend_device(&args.backend)?;
     let encoder = spatial_nav::artifacts::load_encoder(&m, &bytes, &device)?;
     let ids = SceneId::all_in(Split::Val);
     let worlds = build_worlds(&ids);
@@ -570,7 +572,7 @@ fn score_episodes(args: EpisodeArgs) -> Result<(), String> {
     // target detected.
     let mut detector = None;
     let results: Vec<(Outcome, Vec<spatial_nav::rules::Action>)> = if args.agent == "model" {
-        let device = spatial_nav::a2c::backend_device(&args.backend)?;
+        let device = spatial_nav::backend::backend_device(&args.backend)?;
         let (policy, encoder, name) = load_model(&args, &device)?;
         agent_name = name;
         detector = policy.config.detector;

@@ -546,18 +546,6 @@ pub fn a3c_worker(
     }
 }
 
-/// The compute device of a backend name (`flex` or `ndarray`).
-pub fn backend_device(name: &str) -> Result<Device, String> {
-    match name {
-        "flex" => Ok(Device::flex()),
-        #[allow(deprecated)]
-        "ndarray" => Ok(Device::ndarray()),
-        other => Err(format!(
-            "unknown backend '{other}' (expected flex or ndarray)"
-        )),
-    }
-}
-
 #[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;

@@ -27,6 +27,8 @@ pub mod a2c;
 #[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
 pub mod amsgrad;
 #[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
+pub mod backend;
+#[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
 pub mod checkpoint;
 #[cfg(all(feature = "learn", not(target_arch = "wasm32")))]
 pub mod meta;

@@ -7,9 +7,7 @@
 
 use burn::prelude::*;
 use clap::Parser;
-use spatial_nav::a2c::{
-    a3c_worker, backend_device, A3cRecipe, A3cShared, A3cUpdate, A3cWorker, UpdateRule,
-};
+use spatial_nav::a2c::{a3c_worker, A3cRecipe, A3cShared, A3cUpdate, A3cWorker, UpdateRule};
 use spatial_nav::artifacts::{
     add_to_weights_index, load_encoder, module_bytes, write_atomic, ArtifactKind, Manifest,
 };
@@ -82,8 +80,9 @@ struct Args {
     /// adaptive one). Ignored when --resume finds a checkpoint.
     #[arg(long, value_name = "BPK")]
     init: Option<PathBuf>,
-    /// Compute backend: flex or ndarray.
-    #[arg(long, default_value = "flex", value_parser = ["flex", "ndarray"])]
+    /// Compute backend: flex or ndarray on the CPU, wgpu on a GPU, wgpu-cpu on a software
+    /// adapter (Mesa's lavapipe).
+    #[arg(long, default_value = "flex", value_parser = spatial_nav::backend::BACKENDS)]
     backend: String,
     /// Synchronous environments per update.
     #[arg(long, default_value_t = 12)]
@@ -261,7 +260,7 @@ fn run(args: Args) -> Result<(), String> {
         println!("wrote {}", run_dir.join("curve.svg").display());
         return Ok(());
     }
-    let device = backend_device(&args.backend)?;
+    let device = spatial_nav::backend::backend_device(&args.backend)?;
     if args.workers == 0 || args.envs == 0 {
         return Err("--workers and --envs must be at least 1".into());
     }

@@ -744,4 +744,62 @@ mod tests {
             }
         }
     }
+
+    /// On burn's wgpu backend the meta-gradient is flex's: the same small adaptive policy and
+    /// fixed episode as above, swept on both (2026-12-21 on Mesa's lavapipe: see the tolerance).
+    #[test]
+    #[ignore = "needs a wgpu adapter: scripts/test.sh runs it on Mesa's lavapipe (--backend wgpu-cpu)"]
+    fn meta_gradient_on_wgpu_equals_flex() {
+        let on = |device: Device| {
+            let ad = device.clone().autodiff();
+            let mut config = ModelConfig::new(ModelKind::Ours, DV, DW);
+            let adaptation = Adaptation::for_kind(ModelKind::Ours);
+            config.adaptation = Some(adaptation);
+            let policy = Policy::new(config, 21, &device);
+            let ep = episode();
+            let (windows, _, _) = play_fixed(
+                &policy,
+                &ep.features,
+                &ep.word,
+                &ep.actions,
+                &ep.advantages,
+                &ep.returns,
+                None,
+                &ad,
+            );
+            let settings = MetaSettings {
+                alpha: adaptation.alpha,
+                epsilon: META_EPSILON,
+                second_order: SecondOrder::All,
+            };
+            let meta =
+                formed(&meta_gradients(&policy, std::slice::from_ref(&windows), settings, &ad)[0]);
+            // By the parameters' visiting order: the two policies' ids differ.
+            crate::backend::tests::parameter_ids(&policy)
+                .into_iter()
+                .map(|id| meta.get(&id).cloned().unwrap_or_default())
+                .collect::<Vec<_>>()
+        };
+        let flex = on(Device::flex());
+        let gpu = on(crate::backend::backend_device("wgpu-cpu").expect("a software adapter"));
+        assert_eq!(flex.len(), gpu.len());
+        let mut worst = 0.0f32;
+        for (k, (a, b)) in flex.iter().zip(&gpu).enumerate() {
+            assert_eq!(a.len(), b.len(), "parameter {k}");
+            if a.is_empty() {
+                continue;
+            }
+            let d = crate::model::relative_difference(a, b);
+            assert!(
+                d < META_WGPU_TOLERANCE,
+                "parameter {k}: the meta-gradients differ by {d}"
+            );
+            worst = worst.max(d);
+        }
+        eprintln!("wgpu against flex: meta-gradient {worst:e}");
+    }
+
+    /// The meta-gradient's largest difference between wgpu and flex, relative to its largest
+    /// component, per parameter (measured 2026-12-21 on Mesa's lavapipe: 2.3e-5).
+    const META_WGPU_TOLERANCE: f32 = 1e-3;
 }
