@@ -18,9 +18,8 @@ pub fn backend_device(name: &str) -> Result<Device, String> {
         "wgpu" | "wgpu-cpu" => {
             let software = name == "wgpu-cpu";
             let adapters = wgpu_adapters();
-            let fits =
-                |a: &&wgpu::AdapterInfo| (a.device_type == wgpu::DeviceType::Cpu) == software;
-            if adapters.iter().any(|a| fits(&a)) {
+            let fits = |a: &wgpu::AdapterInfo| (a.device_type == wgpu::DeviceType::Cpu) == software;
+            if adapters.iter().any(fits) {
                 // A default device skips software adapters, so the software one is named.
                 Ok(Device::wgpu(if software {
                     DeviceKind::Cpu

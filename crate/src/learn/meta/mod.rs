@@ -558,7 +558,13 @@ mod tests {
         }
     }
 
-    fn outer_loss(policy: &Policy, ep: &Episode, slopes: &[LeakySlopes], ad: &Device) -> f64 {
+    /// `ep` played by `policy` through [`play_fixed`].
+    fn play(
+        policy: &Policy,
+        ep: &Episode,
+        slopes: Option<&[LeakySlopes]>,
+        ad: &Device,
+    ) -> (Vec<PlayedWindow>, f64, Vec<LeakySlopes>) {
         play_fixed(
             policy,
             &ep.features,
@@ -566,10 +572,13 @@ mod tests {
             &ep.actions,
             &ep.advantages,
             &ep.returns,
-            Some(slopes),
+            slopes,
             ad,
         )
-        .1
+    }
+
+    fn outer_loss(policy: &Policy, ep: &Episode, slopes: &[LeakySlopes], ad: &Device) -> f64 {
+        play(policy, ep, Some(slopes), ad).1
     }
 
     /// `policy` moved by `h · u` (u per parameter, formed).
@@ -633,16 +642,7 @@ mod tests {
         });
         let policy = Policy::new(config, 21, &device);
         let ep = episode();
-        let (windows, _, slopes) = play_fixed(
-            &policy,
-            &ep.features,
-            &ep.word,
-            &ep.actions,
-            &ep.advantages,
-            &ep.returns,
-            None,
-            &ad,
-        );
+        let (windows, _, slopes) = play(&policy, &ep, None, &ad);
         assert_eq!(
             windows
                 .iter()
@@ -745,8 +745,9 @@ mod tests {
         }
     }
 
-    /// On burn's wgpu backend the meta-gradient is flex's: the same small adaptive policy and
-    /// fixed episode as above, swept on both (2026-12-21 on Mesa's lavapipe: see the tolerance).
+    /// On burn's wgpu backend the meta-gradient is flex's: the same small policy and fixed
+    /// episode as above, at ours' own α, swept on both (2026-12-21 on Mesa's lavapipe: see the
+    /// tolerance).
     #[test]
     #[ignore = "needs a wgpu adapter: scripts/test.sh runs it on Mesa's lavapipe (--backend wgpu-cpu)"]
     fn meta_gradient_on_wgpu_equals_flex() {
@@ -757,16 +758,7 @@ mod tests {
             config.adaptation = Some(adaptation);
             let policy = Policy::new(config, 21, &device);
             let ep = episode();
-            let (windows, _, _) = play_fixed(
-                &policy,
-                &ep.features,
-                &ep.word,
-                &ep.actions,
-                &ep.advantages,
-                &ep.returns,
-                None,
-                &ad,
-            );
+            let (windows, _, _) = play(&policy, &ep, None, &ad);
             let settings = MetaSettings {
                 alpha: adaptation.alpha,
                 epsilon: META_EPSILON,
