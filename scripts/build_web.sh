@@ -8,7 +8,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 scripts/wasm_tools.sh
-wasm-pack build crate --release --target web --out-dir ../pkg --no-typescript -- --features web
+# The dev profile is release's settings (Cargo.toml), in the target folder of the Node test
+# (`wasm-pack test --node crate` in scripts/test.sh), so the page and the test share one wasm
+# build of burn: scripts/test.sh builds it once, not twice.
+CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}/wasm-node" \
+  wasm-pack build crate --dev --target web --out-dir ../pkg --no-typescript -- --features web
 wasm=pkg/spatial_nav_bg.wasm
 if [ "${WASM_OPT:-1}" != 0 ]; then
   opt=scripts/wasm-opt/node_modules/.bin/wasm-opt

@@ -71,7 +71,7 @@ cargo clippy --release --target wasm32-unknown-unknown --no-default-features --f
 # native report on all 1000 (the committed fixtures, which a native run is checked against
 # below). It is CI's longest test, so it starts first and runs in the background on one core
 # while the steps after it use the other, in its own target folder so that they do not wait on
-# its lock.
+# its lock. The page's build (scripts/build_web.sh, below) uses that folder and its build of burn.
 step "page API under Node (wasm-pack test --node crate), started in the background"
 scripts/wasm_tools.sh
 # (An absolute folder: wasm-pack runs cargo inside crate/.)
@@ -250,7 +250,7 @@ cargo build --release --lib --target wasm32-unknown-unknown --no-default-feature
 expected=$(cargo run --release --quiet --bin bench -- --checksum 64)
 node tests/wasm_render.mjs "${CARGO_TARGET_DIR:-target}"/wasm32-unknown-unknown/release/spatial_nav.wasm "$expected" 1
 
-step "page: the static site (wasm-pack, +simd128; scripts/build_site.sh writes dist/)"
+step "page: the static site (wasm-pack on the Node test's build, +simd128; scripts/build_site.sh writes dist/)"
 scripts/build_site.sh dist
 for f in index.html app.js worker.js style.css pkg/spatial_nav_bg.wasm weights/index.json weights/encoder.bpk; do
   [ -s "dist/$f" ] || fail "the site lacks $f"
