@@ -353,6 +353,12 @@ fn run(args: Args) -> Result<(), String> {
         "ours_success": ours.iter().filter(|p| p.success).count(),
         "against_success": other.iter().filter(|p| p.success).count(),
         "beta_share_mean": {"target": overall[0], "action": overall[1], "memory": overall[2]},
+        "beta_share_by_step": shares.iter().zip(&counts).enumerate().map(|(t, (m, views))| {
+            serde_json::json!({
+                "step": t + 1, "views": views,
+                "target": m[0], "action": m[1], "memory": m[2],
+            })
+        }).collect::<Vec<_>>(),
         "beta_share_by_actions_left": by_left.iter().map(|b| {
             let m = b.mean();
             serde_json::json!({
