@@ -80,7 +80,10 @@ CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}/wasm-node" WASM_BINDGEN_TEST_
 node_test=$!
 
 step "cargo test (release)"
-cargo test --release
+# The library's, the binaries' and the integration tests; the examples, which hold no tests, are
+# compiled by clippy above (--all-targets) rather than built and linked here, and the crate has
+# no doc tests.
+cargo test --release --lib --bins --tests
 
 step "evaluator: Oracle must score 100/100 on the 1000 test episodes"
 cargo run --release --quiet --bin eval -- --agent oracle --split test --json target/oracle_test.json
