@@ -35,7 +35,9 @@
 # resumes with the minutes its checkpoint has left. The encoder is $ENCODER/encoder.*
 # (default web/weights), shared by all systems (frozen, as the paper's ResNet18). Random and Oracle need no training.
 # JOBS=2 runs two trainings at once, one core each (RAYON_NUM_THREADS=1; A3C's two workers get
-# two); JOBS=1 runs one at a time on both cores.
+# two); JOBS=1 runs one at a time on both cores. On 2 cores two at a time is about twice the
+# throughput: on 2026-12-21 the bases of w/o p_a and w/o p_m took 32.9 and 32.0 min side by
+# side, and ours seed 1 took 34.0 alone (docs/RESULTS.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
