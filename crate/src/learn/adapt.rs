@@ -168,6 +168,20 @@ impl EpisodeDelta {
         }
     }
 
+    /// One inner step, SAVN's SGD step on L_φ (docs/ADAPTIVE.md §2): Δ −= α × episode `e`'s step of
+    /// `grads` (as [`InputTape::episode_gradients`](crate::tape::InputTape::episode_gradients)
+    /// gives them) over the adapted parameters `shapes`, counted.
+    pub fn take_inner_step(
+        &mut self,
+        grads: &HashMap<ParamId, Gradient>,
+        e: usize,
+        alpha: f32,
+        shapes: &HashMap<ParamId, Vec<usize>>,
+    ) {
+        self.add_gradient(grads, e, -alpha, shapes);
+        self.inner_steps += 1;
+    }
+
     /// self += scale × episode `e`'s step of each gradient in `grads`, for the parameters in
     /// `shapes` (a formed gradient adds to a formed Δ; a factored one's outer products join).
     pub fn add_gradient(
@@ -340,20 +354,6 @@ pub fn adapted_parameters(policy: &Policy) -> HashMap<ParamId, Vec<usize>> {
         }
     }
     shapes
-}
-
-/// One inner step for each episode: Δ −= α × its gradient (`grads` holds one step per entry of
-/// `episodes`, in order, as [`InputTape::episode_gradients`] gives them), counted.
-pub fn apply_inner_step(
-    episodes: &mut [&mut EpisodeDelta],
-    grads: &HashMap<ParamId, Gradient>,
-    adapted: &HashMap<ParamId, Vec<usize>>,
-    alpha: f32,
-) {
-    for (e, ep) in episodes.iter_mut().enumerate() {
-        ep.add_gradient(grads, e, -alpha, adapted);
-        ep.inner_steps += 1;
-    }
 }
 
 /// A window to replay: the recurrent state it started from (one row), and each of its 6 steps'
@@ -587,6 +587,83 @@ mod tests {
     /// Two inner steps on three episodes with their own windows, in the batch's low-rank form,
     /// then one more window: its outputs equal each episode's materialised copy θ_0 + Δ run
     /// alone, and so does each step's gradient (plain autodiff on the copy).
+    /// The premise of playing windows on the tape (`rollout::AdaptivePlay`): an adapted step
+    /// through the tape, on the autodiff device, computes the plain step's numbers to rounding
+    /// (not bit for bit: the tape multiplies by its own weight copies, laid out for backward).
+    #[test]
+    fn a_taped_adapted_step_equals_the_plain_step_to_rounding() {
+        let device = Device::flex();
+        let ad = device.clone().autodiff();
+        for kind in [
+            ModelKind::Ours,
+            ModelKind::Baseline,
+            ModelKind::NoTarget,
+            ModelKind::NoAction,
+            ModelKind::NoMemory,
+            ModelKind::Beta1,
+            ModelKind::Mha,
+        ] {
+            let policy = adaptive_policy(kind, &device);
+            let phi = policy.learned_loss.as_ref().unwrap();
+            let windows: Vec<Window> = (0..3).map(|e| window(7 + e)).collect();
+            let refs: Vec<&Window> = windows.iter().collect();
+            // θ_0 for every row, then each row's own θ_1 after one inner step (α large enough
+            // that Δ moves the outputs).
+            let mut deltas = vec![EpisodeDelta::default(); 3];
+            for adapted in [false, true] {
+                if adapted {
+                    let rows: Vec<&EpisodeDelta> = deltas.iter().collect();
+                    let inner = inner_gradients(
+                        &policy,
+                        phi,
+                        &windows,
+                        &rows,
+                        Dropout::Off,
+                        None,
+                        &ad,
+                        &mut WeightCopies::default(),
+                    );
+                    let shapes = adapted_parameters(&policy);
+                    for (e, d) in deltas.iter_mut().enumerate() {
+                        d.take_inner_step(&inner.grads, e, 0.05, &shapes);
+                    }
+                }
+                let rows: Vec<&EpisodeDelta> = deltas.iter().collect();
+                let plain = replay(
+                    &policy,
+                    &refs,
+                    &batch_deltas(&rows, &device),
+                    WINDOW,
+                    Dropout::Off,
+                    None,
+                    &device,
+                    false,
+                );
+                let mut tape = InputTape::default();
+                let taped = replay(
+                    &policy,
+                    &refs,
+                    &batch_deltas(&rows, &ad),
+                    WINDOW,
+                    Dropout::Off,
+                    Some(&mut tape),
+                    &ad,
+                    false,
+                );
+                for (t, (p, q)) in plain.logits.iter().zip(&taped.logits).enumerate() {
+                    let (p, q) = (floats(p.clone()), floats(q.clone().inner()));
+                    let norm = |v: &[f32]| v.iter().map(|x| x * x).sum::<f32>().sqrt();
+                    let diff: Vec<f32> = p.iter().zip(&q).map(|(x, y)| x - y).collect();
+                    let relative = norm(&diff) / norm(&p);
+                    assert!(
+                        relative < 1e-5,
+                        "{kind:?}, adapted {adapted}, step {t}: {relative}"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn low_rank_adapted_batch_equals_materialised_copies() {
         let ad = Device::flex().autodiff();
@@ -678,8 +755,9 @@ mod tests {
                         );
                     }
                 }
-                let mut refs: Vec<&mut EpisodeDelta> = deltas.iter_mut().collect();
-                apply_inner_step(&mut refs, &inner.grads, &adapted, alpha);
+                for (e, d) in deltas.iter_mut().enumerate() {
+                    d.take_inner_step(&inner.grads, e, alpha, &adapted);
+                }
             }
             assert!(deltas.iter().all(|d| d.inner_steps == 2 && d.norm() > 0.0));
             // The LSTM's big weights stayed low-rank: 2 windows × 6 steps = rank 12.

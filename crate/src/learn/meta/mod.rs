@@ -448,8 +448,7 @@ pub fn play_fixed(
                 ad,
                 &mut copies,
             );
-            delta.add_gradient(&inner.grads, 0, -adaptation.alpha, &adapted);
-            delta.inner_steps += 1;
+            delta.take_inner_step(&inner.grads, 0, adaptation.alpha, &adapted);
             used.push(inner.slopes);
         }
         state = [

@@ -227,8 +227,7 @@ pub fn adaptive_rollout(
             );
             batch = None;
             for (j, &e) in due.iter().enumerate() {
-                deltas[e].add_gradient(&inner.grads, j, -adaptation.alpha, &adapted);
-                deltas[e].inner_steps += 1;
+                deltas[e].take_inner_step(&inner.grads, j, adaptation.alpha, &adapted);
                 windows[e].last_mut().expect("a window").adapted_after = true;
             }
         }
