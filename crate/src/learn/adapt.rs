@@ -587,9 +587,10 @@ mod tests {
     /// Two inner steps on three episodes with their own windows, in the batch's low-rank form,
     /// then one more window: its outputs equal each episode's materialised copy θ_0 + Δ run
     /// alone, and so does each step's gradient (plain autodiff on the copy).
-    /// The premise of playing windows on the tape (`rollout::AdaptivePlay`): an adapted step
-    /// through the tape, on the autodiff device, computes the plain step's numbers to rounding
-    /// (not bit for bit: the tape multiplies by its own weight copies, laid out for backward).
+    /// The premise of an inner step's replay: the window replayed through the tape, on the
+    /// autodiff device, computes the played (plain) steps' numbers to rounding (not bit for bit:
+    /// the tape multiplies by its own weight copies, laid out for backward), so the gradient is
+    /// taken where the episode played.
     #[test]
     fn a_taped_adapted_step_equals_the_plain_step_to_rounding() {
         let device = Device::flex();

@@ -3,7 +3,7 @@
 //! stepper behind the page's live view. Native and wasm run this same code, so they choose the
 //! same actions.
 
-use crate::adapt::{adapted_parameters, EpisodeDelta};
+use crate::adapt::{adapted_parameters, inner_gradients, EpisodeDelta, Window};
 use crate::agents::episode_seed;
 use crate::catalog::ObjectClass;
 use crate::detect::{
@@ -13,14 +13,14 @@ use crate::detect::{
 use crate::encoder::{Encoder, FEATURE_DIM};
 use crate::episodes::Episode;
 use crate::metrics::Outcome;
-use crate::model::{learned_loss_with_slopes, Adaptation, BatchDeltas, Dropout, LearnedLoss};
-use crate::model::{Percept, Policy, Recurrent, CELLS};
+use crate::model::{Adaptation, Dropout, LearnedLoss};
+use crate::model::{Percept, Policy, Recurrent, CELLS, HIDDEN};
 use crate::observe::observation_chw;
 use crate::render::Frame;
 use crate::rng::Rng;
 use crate::rules::{episode_step, step_cap, Action};
 use crate::scene::SceneId;
-use crate::tape::{Gradient, InputTape, WeightCopies};
+use crate::tape::WeightCopies;
 use crate::words::WordVectors;
 use crate::world::{StateId, World};
 use burn::module::ParamId;
@@ -290,6 +290,7 @@ pub fn run_policy_episodes(
     }
     let adapting = policy.adaptation().filter(|_| adapt);
     let adapted = adapting.map(|_| adapted_parameters(policy));
+    let ad = autodiff_of(device);
     let batch = batch.max(1);
     let mut results: Vec<Option<(Outcome, Vec<Action>)>> = episodes.iter().map(|_| None).collect();
     let mut running: Vec<Running> = Vec::with_capacity(batch);
@@ -297,11 +298,12 @@ pub fn run_policy_episodes(
     let mut recurrent: Option<Recurrent> = None;
     let mut next = 0;
     // Adapting, episodes join only at the batch's window boundaries (or when it is empty), so
-    // that every episode's windows open and end at the same steps and their inner steps share
-    // one tape (`AdaptivePlay`).
+    // that every episode's windows end at the same steps and their inner steps share one
+    // replay; the rows' Δ in batch form is rebuilt only when an inner step or a join changes
+    // it (rows that finish are selected out).
     let mut phase = 0usize;
-    let mut play = AdaptivePlay::new(device);
-    // The policy's weight copies for the windows' tapes, made once for the whole call.
+    let mut batch_deltas: Option<crate::model::BatchDeltas> = None;
+    // The policy's weight copies for the inner steps' tapes, made once for the whole call.
     let mut copies = WeightCopies::default();
     loop {
         if running.is_empty() {
@@ -314,7 +316,7 @@ pub fn run_policy_episodes(
             0
         };
         if fresh > 0 {
-            play.rows_joined();
+            batch_deltas = None;
         }
         phase += 1;
         for (index, e) in episodes.iter().enumerate().skip(next).take(fresh) {
@@ -340,37 +342,32 @@ pub fn run_policy_episodes(
             None => Recurrent::zeros(running.len(), device),
         };
         let b = running.len();
-        let worlds_now: Vec<Arc<World>> = running.iter().map(|r| r.world.clone()).collect();
-        let reqs: Vec<(&Arc<World>, StateId)> = worlds_now
-            .iter()
-            .zip(&running)
-            .map(|(w, r)| (w, r.state))
-            .collect();
+        let reqs: Vec<(&Arc<World>, StateId)> =
+            running.iter().map(|r| (&r.world, r.state)).collect();
+        let states_now: Vec<StateId> = running.iter().map(|r| r.state).collect();
         let targets: Vec<ObjectClass> = running.iter().map(|r| episodes[r.index].target).collect();
+        let feats = cache.percept(&reqs, &targets, policy.config.detector, device);
+        let word = word_batch(words, &targets, device);
         let out = match adapting {
             Some((adaptation, _)) => {
                 let mut rows: Vec<(&mut Adapting, usize)> = running
                     .iter_mut()
                     .map(|r| (&mut r.adapting, r.actions.len()))
                     .collect();
-                play.step(
-                    policy,
-                    cache,
-                    &reqs,
-                    &targets,
-                    words,
-                    state,
-                    &mut rows,
-                    adaptation,
-                    &mut copies,
-                    device,
-                )
+                let row_words: Vec<&[f32]> = targets.iter().map(|&t| words.vector(t)).collect();
+                begin_adapted_step(&mut rows, &states_now, &state, &row_words, adaptation);
+                if running.iter().all(|r| r.adapting.delta.inner_steps == 0) {
+                    policy.step(feats, word, &state, None)
+                } else {
+                    let deltas = batch_deltas.get_or_insert_with(|| {
+                        let rows: Vec<&EpisodeDelta> =
+                            running.iter().map(|r| &r.adapting.delta).collect();
+                        crate::adapt::batch_deltas(&rows, device)
+                    });
+                    policy.step_adapted(feats, word, &state, Dropout::Off, None, deltas)
+                }
             }
-            None => {
-                let feats = cache.percept(&reqs, &targets, policy.config.detector, device);
-                let word = word_batch(words, &targets, device);
-                policy.step(feats, word, &state, None)
-            }
+            None => policy.step(feats, word, &state, None),
         };
         let probs = to_vec(softmax(out.logits, 1));
         let mut keep = Vec::with_capacity(b);
@@ -406,32 +403,41 @@ pub fn run_policy_episodes(
                 None => keep.push(row),
             }
         }
-        let next_state = match (adapting, &adapted) {
+        if let (Some((adaptation, loss)), Some(adapted)) = (adapting, &adapted) {
             // Episodes still running whose window is complete take their inner step.
-            (Some((adaptation, loss)), Some(adapted)) => {
-                let mut rows: Vec<&mut Adapting> =
-                    running.iter_mut().map(|r| &mut r.adapting).collect();
-                play.end_step(
-                    loss,
-                    adaptation,
-                    adapted,
-                    &mut rows,
-                    &keep,
-                    out.state,
-                    &mut copies,
-                    device,
-                )
+            let due: Vec<(&Arc<World>, &mut Adapting)> = running
+                .iter_mut()
+                .enumerate()
+                .filter(|(row, r)| keep.contains(row) && r.adapting.due(adaptation))
+                .map(|(_, r)| (&r.world, &mut r.adapting))
+                .collect();
+            if !due.is_empty() {
+                batch_deltas = None;
             }
-            _ if keep.is_empty() => None,
-            _ if keep.len() == b => Some(out.state),
-            _ => Some(out.state.rows(&keep)),
-        };
+            take_inner_steps(
+                policy,
+                loss,
+                adaptation,
+                adapted,
+                cache,
+                due,
+                &ad,
+                &mut copies,
+            );
+        }
         let finished = b - keep.len();
         if finished > 0 {
             running.retain(|r| results[r.index].is_none());
             progress(finished);
         }
-        recurrent = next_state;
+        if keep.len() < b {
+            batch_deltas = batch_deltas.map(|d| d.rows(&keep, device));
+        }
+        recurrent = match keep.len() {
+            0 => None,
+            k if k == b => Some(out.state),
+            _ => Some(out.state.rows(&keep)),
+        };
     }
     results
         .into_iter()
@@ -439,12 +445,12 @@ pub fn run_policy_episodes(
         .collect()
 }
 
-/// An episode's test-time adaptation while it plays (docs/ADAPTIVE.md §5): θ_k − θ_0, and how
-/// many steps of its open window it has played.
+/// An episode's test-time adaptation while it plays (docs/ADAPTIVE.md §5): θ_k − θ_0, and the
+/// window being played (the state it started from and the states of its steps so far).
 #[derive(Clone, Debug, Default)]
 pub struct Adapting {
     pub delta: EpisodeDelta,
-    window: Option<usize>,
+    window: Option<(Window, Vec<StateId>)>,
     /// L_φ of the window of the last inner step.
     pub last_loss: Option<f32>,
 }
@@ -460,260 +466,117 @@ impl Adapting {
 
     /// The window is complete: the inner step is due if the episode goes on.
     pub fn due(&self, adaptation: Adaptation) -> bool {
-        self.window == Some(adaptation.window)
+        self.window
+            .as_ref()
+            .is_some_and(|(_, states)| states.len() == adaptation.window)
     }
 }
 
-/// An adaptive policy's batch as it plays, between steps: the rows' θ_k in batch form, and the
-/// windows being played on the tape.
-///
-/// While any row's window is open, the whole batch steps on the autodiff device through one
-/// tape (one product for all its rows, adapting or not), and each step's [h_t, π_t] is kept; a
-/// complete window's inner step then differentiates the steps that were played, instead of
-/// replaying them (one W_ih product per adapting step fewer). The tape's step equals the plain
-/// one to rounding (`adapt::tests::a_taped_adapted_step_equals_the_plain_step_to_rounding`),
-/// the level at which a row's numbers already depend on its batch's size; the shipped agents'
-/// reports on the 1000 test episodes are unchanged by it. Windows open and close together:
-/// episodes join the batch only at window boundaries.
-pub(crate) struct AdaptivePlay {
-    ad: Device,
-    /// The rows' θ_k − θ_0 for the steps' device; None when a join, an inner step or a change of
-    /// device calls for a rebuild.
-    deltas: Option<BatchDeltas>,
-    taped: Option<TapedWindows>,
-}
-
-/// The open windows' steps, played on the tape.
-struct TapedWindows {
-    tape: InputTape,
-    /// Each batch row's slot: its row when the windows opened.
-    slots: Vec<usize>,
-    width: usize,
-    /// Each played step's slots and its rows' [h_t, π_t], L_φ's input.
-    played: Vec<(Vec<usize>, Tensor<2>)>,
-}
-
-impl AdaptivePlay {
-    /// For a policy on `device`.
-    pub(crate) fn new(device: &Device) -> AdaptivePlay {
-        AdaptivePlay {
-            ad: autodiff_of(device),
-            deltas: None,
-            taped: None,
-        }
-    }
-
-    /// Rows joined the batch (at a window boundary): the batch form of θ_k is rebuilt.
-    pub(crate) fn rows_joined(&mut self) {
-        self.deltas = None;
-    }
-
-    /// One step of the batch (`rows`: each row's adaptation and steps taken, in batch order;
-    /// `reqs`, `targets`: its scene states and targets; `state`: its recurrent state, as the
-    /// previous step left it), each row at its θ_k. Rows at a window boundary with inner steps
-    /// left open their windows; with a window open, the step is taped, the tape reading the
-    /// weight copies of `copies` (`policy`'s; they stay there too, shared, for other runs).
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn step(
-        &mut self,
-        policy: &Policy,
-        cache: &mut FeatureCache,
-        reqs: &[(&Arc<World>, StateId)],
-        targets: &[ObjectClass],
-        words: &WordVectors,
-        state: Recurrent,
-        rows: &mut [(&mut Adapting, usize)],
-        adaptation: Adaptation,
-        copies: &mut WeightCopies,
-        device: &Device,
-    ) -> crate::model::StepOutput {
-        let mut opened = false;
-        for (a, taken) in rows.iter_mut() {
+/// Before a step of adapting episodes (`rows`: each with its steps taken so far, in batch
+/// order; `states` their scene states; `state` the batch's recurrent state): rows at a window
+/// boundary open a window from their recurrent state (one read of the batch when any does),
+/// and every open window records this step's state.
+pub(crate) fn begin_adapted_step(
+    rows: &mut [(&mut Adapting, usize)],
+    states: &[StateId],
+    state: &Recurrent,
+    words: &[&[f32]],
+    adaptation: Adaptation,
+) {
+    if rows.iter().any(|(a, taken)| a.opens(*taken, adaptation)) {
+        let (h, c, p) = (
+            to_vec(state.h.clone()),
+            to_vec(state.c.clone()),
+            to_vec(state.prev_probs.clone()),
+        );
+        let (n, k) = (HIDDEN, Action::COUNT);
+        for (row, (a, taken)) in rows.iter_mut().enumerate() {
             if a.opens(*taken, adaptation) {
-                a.window = Some(0);
-                opened = true;
+                let window = Window {
+                    h: h[row * n..(row + 1) * n].to_vec(),
+                    c: c[row * n..(row + 1) * n].to_vec(),
+                    prev_probs: p[row * k..(row + 1) * k].to_vec(),
+                    features: Vec::new(),
+                    word: words[row].to_vec(),
+                };
+                a.window = Some((window, Vec::with_capacity(adaptation.window)));
             }
         }
-        let mut state = state;
-        if opened && self.taped.is_none() {
-            self.taped = Some(TapedWindows {
-                tape: InputTape::with_copies(copies.clone()),
-                slots: (0..rows.len()).collect(),
-                width: rows.len(),
-                played: Vec::new(),
-            });
-            self.deltas = None;
-            // The windows start from a constant state: L_φ's gradient stops at their start.
-            state = Recurrent {
-                h: state.h.inner().autodiff(),
-                c: state.c.inner().autodiff(),
-                prev_probs: state.prev_probs.inner().autodiff(),
-            };
-        }
-        let on = if self.taped.is_some() {
-            &self.ad
-        } else {
-            device
-        };
-        let feats = cache.percept(reqs, targets, policy.config.detector, on);
-        let word = word_batch(words, targets, on);
-        let out = if self.taped.is_none() && rows.iter().all(|(a, _)| a.delta.inner_steps == 0) {
-            policy.step(feats, word, &state, None)
-        } else {
-            let deltas = self.deltas.get_or_insert_with(|| {
-                let rows: Vec<&EpisodeDelta> = rows.iter().map(|(a, _)| &a.delta).collect();
-                crate::adapt::batch_deltas(&rows, on)
-            });
-            match self.taped.as_mut() {
-                Some(t) => {
-                    t.tape.set_rows(&t.slots);
-                    let out = policy.step_adapted(
-                        feats,
-                        word,
-                        &state,
-                        Dropout::Off,
-                        Some(&mut t.tape),
-                        deltas,
-                    );
-                    let probs = softmax(out.logits.clone(), 1);
-                    t.played.push((
-                        t.slots.clone(),
-                        Tensor::cat(vec![out.state.h.clone(), probs], 1),
-                    ));
-                    out
-                }
-                None => policy.step_adapted(feats, word, &state, Dropout::Off, None, deltas),
-            }
-        };
-        for (a, _) in rows.iter_mut() {
-            if let Some(played) = &mut a.window {
-                *played += 1;
-            }
-        }
-        out
     }
+    for ((a, _), &s) in rows.iter_mut().zip(states) {
+        if let Some((_, steps)) = &mut a.window {
+            steps.push(s);
+        }
+    }
+}
 
-    /// After a step of the batch (`rows` in batch order, `keep` the rows that go on, `state`
-    /// the step's recurrent state): the kept rows whose window is complete take their inner
-    /// step, and the state the next step starts from is returned (the kept rows', taped only
-    /// while a window stays open; None when no row goes on).
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn end_step(
-        &mut self,
-        loss: &LearnedLoss,
-        adaptation: Adaptation,
-        adapted: &HashMap<ParamId, Vec<usize>>,
-        rows: &mut [&mut Adapting],
-        keep: &[usize],
-        state: Recurrent,
-        copies: &mut WeightCopies,
-        device: &Device,
-    ) -> Option<Recurrent> {
-        let due: Vec<usize> = keep
-            .iter()
-            .copied()
-            .filter(|&r| rows[r].due(adaptation))
-            .collect();
-        if !due.is_empty() {
-            let taped = self
-                .taped
-                .take()
-                .expect("a complete window was played on the tape");
-            let slots: Vec<usize> = due.iter().map(|&r| taped.slots[r]).collect();
-            let (grads, losses) = taped.inner_gradients(loss, &slots, copies);
-            for ((&r, &slot), l) in due.iter().zip(&slots).zip(losses) {
-                let a = &mut *rows[r];
-                a.delta
-                    .take_inner_step(&grads, slot, adaptation.alpha, adapted);
-                a.last_loss = Some(l);
-                a.window = None;
-            }
-            self.deltas = None;
-        }
-        let b = rows.len();
-        if let Some(t) = &mut self.taped {
-            t.slots = keep.iter().map(|&r| t.slots[r]).collect();
-        }
-        // The windows still open are those of kept rows; with none, the tape is dropped.
-        if self.taped.is_some() && !keep.iter().any(|&r| rows[r].window.is_some()) {
-            let mut t = self.taped.take().expect("checked");
-            *copies = t.tape.take_copies();
-            self.deltas = None;
-        }
-        if keep.is_empty() {
-            self.deltas = None;
-            return None;
-        }
-        if keep.len() < b {
-            let on = if self.taped.is_some() {
-                &self.ad
-            } else {
-                device
-            };
-            self.deltas = self.deltas.take().map(|d| d.rows(keep, on));
-        }
-        let state = if keep.len() == b {
-            state
-        } else {
-            state.rows(keep)
-        };
-        Some(if self.taped.is_some() {
-            state
-        } else {
-            Recurrent {
-                h: state.h.inner(),
-                c: state.c.inner(),
-                prev_probs: state.prev_probs.inner(),
-            }
+/// One step of the batch at each row's own θ_k (θ_0 while no row has adapted).
+pub(crate) fn adapted_step(
+    policy: &Policy,
+    features: Percept,
+    words: Tensor<2>,
+    state: &Recurrent,
+    rows: &[&Adapting],
+    device: &Device,
+) -> crate::model::StepOutput {
+    if rows.iter().all(|a| a.delta.inner_steps == 0) {
+        return policy.step(features, words, state, None);
+    }
+    let deltas: Vec<&EpisodeDelta> = rows.iter().map(|a| &a.delta).collect();
+    let batch = crate::adapt::batch_deltas(&deltas, device);
+    policy.step_adapted(features, words, state, Dropout::Off, None, &batch)
+}
+
+/// The inner steps of the episodes `due` (each with its world; windows complete, episodes
+/// going on), in one replay on the autodiff device `ad`, its tape reading `policy`'s weight
+/// copies from `copies`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn take_inner_steps(
+    policy: &Policy,
+    loss: &LearnedLoss,
+    adaptation: Adaptation,
+    adapted: &HashMap<ParamId, Vec<usize>>,
+    cache: &mut FeatureCache,
+    mut due: Vec<(&Arc<World>, &mut Adapting)>,
+    ad: &Device,
+    copies: &mut WeightCopies,
+) {
+    if due.is_empty() {
+        return;
+    }
+    let windows: Vec<Window> = due
+        .iter_mut()
+        .map(|(world, a)| {
+            let (mut w, states) = a.window.take().expect("a due episode has a window");
+            let reqs: Vec<(&Arc<World>, StateId)> = states.iter().map(|&s| (*world, s)).collect();
+            let per = CELLS * FEATURE_DIM;
+            w.features = cache
+                .gather(&reqs)
+                .chunks(per)
+                .map(<[f32]>::to_vec)
+                .collect();
+            w
         })
+        .collect();
+    let deltas: Vec<&EpisodeDelta> = due.iter().map(|(_, a)| &a.delta).collect();
+    let inner = inner_gradients(
+        policy,
+        loss,
+        &windows,
+        &deltas,
+        Dropout::Off,
+        None,
+        ad,
+        copies,
+    );
+    for (e, ((_, a), l)) in due.iter_mut().zip(inner.losses).enumerate() {
+        a.delta
+            .take_inner_step(&inner.grads, e, adaptation.alpha, adapted);
+        a.last_loss = Some(l);
     }
 }
 
-impl TapedWindows {
-    /// ∇_θ L_φ of the windows of `slots` (each played every step since the windows opened), per
-    /// slot as [`InputTape::episode_gradients`] gives them, and each window's L_φ; the tape's
-    /// weight copies go back to `copies`.
-    fn inner_gradients(
-        mut self,
-        loss: &LearnedLoss,
-        slots: &[usize],
-        copies: &mut WeightCopies,
-    ) -> (HashMap<ParamId, Gradient>, Vec<f32>) {
-        let steps: Vec<Tensor<3>> = self
-            .played
-            .iter()
-            .map(|(step_slots, rows)| {
-                let at: Vec<i64> = slots
-                    .iter()
-                    .map(|s| {
-                        step_slots
-                            .iter()
-                            .position(|x| x == s)
-                            .expect("a complete window played every step")
-                            as i64
-                    })
-                    .collect();
-                let at =
-                    Tensor::<1, Int>::from_data(TensorData::new(at, [slots.len()]), &rows.device());
-                rows.clone().select(0, at).unsqueeze_dim::<3>(1)
-            })
-            .collect();
-        let (weights, biases) = loss.constant().tensors();
-        let (per_window, _) =
-            learned_loss_with_slopes(Tensor::cat(steps, 1), weights, biases, None);
-        let losses = per_window
-            .clone()
-            .into_data()
-            .try_to_vec::<f32>()
-            .expect("f32 loss");
-        let mut raw = per_window.sum().backward();
-        *copies = self.tape.take_copies();
-        let grads = self.tape.episode_gradients(&mut raw, self.width);
-        (grads, losses)
-    }
-}
-
-/// The autodiff device the inner steps run on.
+/// The autodiff device the inner steps' replays run on.
 pub(crate) fn autodiff_of(device: &Device) -> Device {
     if device.is_autodiff() {
         device.clone()

@@ -178,8 +178,7 @@ pub struct InputTape {
 /// Wᵀ: 25.7 MB for ours' W_ih), handed from one tape to the next so that the many tapes of one
 /// θ_0 (each inner step's replay, the meta-gradient's windows) copy each weight once. Valid only
 /// while the weights they copy are unchanged: a caller keeps them no longer than its θ_0.
-/// A clone shares the copies' memory (burn's tensors are reference-counted).
-#[derive(Clone, Default)]
+#[derive(Default)]
 pub struct WeightCopies(HashMap<ParamId, Tensor<2>>);
 
 impl WeightCopies {

@@ -13,7 +13,10 @@ use crate::model::{Policy, Recurrent};
 use crate::observe::OBS_SIZE;
 use crate::render::Frame;
 use crate::rng::Rng;
-use crate::rollout::{sample_action, to_vec, word_batch, Adapting, AdaptivePlay, FeatureCache};
+use crate::rollout::{
+    adapted_step, autodiff_of, begin_adapted_step, sample_action, take_inner_steps, to_vec,
+    word_batch, Adapting, FeatureCache,
+};
 use crate::rules::{spl, Action, Pose};
 use crate::tape::WeightCopies;
 use crate::words::WordVectors;
@@ -127,9 +130,8 @@ pub struct LiveRun {
     rng: Rng,
     done: bool,
     success: bool,
-    /// An adaptive policy's adaptation of this episode, and its play (the open window's tape).
+    /// An adaptive policy's adaptation of this episode.
     adapting: Option<Adapting>,
-    play: Option<AdaptivePlay>,
     /// ‖θ_k − θ_0‖, computed when an inner step changes θ_k: through the low-rank parts' Gram
     /// matrices it costs more than the policy's step, so not on every step.
     adapted_norm: f32,
@@ -170,7 +172,6 @@ impl LiveRun {
             done: false,
             success: false,
             adapting: None,
-            play: None,
             adapted_norm: 0.0,
         })
     }
@@ -281,18 +282,24 @@ impl LiveRun {
             (Driver::Random(a), None) => (a.act(&self.world, &self.env, &obs_unused), None, None),
             (Driver::Oracle(a), None) => (a.act(&self.world, &self.env, &obs_unused), None, None),
             (Driver::Policy { recurrent, name }, None) => {
-                let (policy, copies, cache) = model
+                let (policy, _, cache) = model
                     .as_mut()
                     .ok_or_else(|| format!("no weights loaded for '{name}'"))?;
                 let policy: &Policy = policy;
-                let device = policy.critic.bias.val().device();
+                let device = recurrent.h.device();
                 let state = self
                     .world
                     .state(self.env.pose())
                     .ok_or("the agent left the grid")?;
                 let cached = cache.computed;
-                let reqs = [(&self.world, state)];
-                let targets = [self.episode.target];
+                let feats = cache.percept(
+                    &[(&self.world, state)],
+                    &[self.episode.target],
+                    policy.config.detector,
+                    &device,
+                );
+                encoded = cache.computed > cached;
+                let word = word_batch(words, &[self.episode.target], &device);
                 // The baseline has no attention: its uniform placeholder maps are not shown.
                 let attends = policy.config.kind.has_spatial_attention();
                 let (out, maps_theta0) = match policy.adaptation() {
@@ -300,36 +307,26 @@ impl LiveRun {
                         let adapting = self.adapting.get_or_insert_with(Adapting::default);
                         // Once θ_k differs from θ_0, θ_0's attention on the same state too.
                         let theta0 = (attends && adapting.delta.inner_steps > 0).then(|| {
-                            let feats =
-                                cache.percept(&reqs, &targets, policy.config.detector, &device);
-                            let word = word_batch(words, &targets, &device);
-                            maps_view(&policy.attention_maps(feats, word, recurrent))
+                            maps_view(&policy.attention_maps(
+                                feats.clone(),
+                                word.clone(),
+                                recurrent,
+                            ))
                         });
                         let taken = self.env.steps() as usize;
-                        let out = self
-                            .play
-                            .get_or_insert_with(|| AdaptivePlay::new(&device))
-                            .step(
-                                policy,
-                                cache,
-                                &reqs,
-                                &targets,
-                                words,
-                                (**recurrent).clone(),
-                                &mut [(&mut *adapting, taken)],
-                                adaptation,
-                                copies,
-                                &device,
-                            );
+                        begin_adapted_step(
+                            &mut [(&mut *adapting, taken)],
+                            &[state],
+                            recurrent,
+                            &[words.vector(self.episode.target)],
+                            adaptation,
+                        );
+                        let out =
+                            adapted_step(policy, feats, word, recurrent, &[&*adapting], &device);
                         (out, theta0)
                     }
-                    None => {
-                        let feats = cache.percept(&reqs, &targets, policy.config.detector, &device);
-                        let word = word_batch(words, &targets, &device);
-                        (policy.step(feats, word, recurrent, None), None)
-                    }
+                    None => (policy.step(feats, word, recurrent, None), None),
                 };
-                encoded = cache.computed > cached;
                 let probs = to_vec(softmax(out.logits, 1));
                 let a = Action::ALL[sample_action(&probs, &mut self.rng)];
                 let maps = attends.then(|| maps_view(&out.maps));
@@ -344,40 +341,21 @@ impl LiveRun {
         }
         // An adaptive policy's inner step, when its window is complete and the episode goes on.
         let mut adaptation = None;
-        if let (
-            Some(adapting),
-            Some(play),
-            Some((policy, copies, _)),
-            Driver::Policy { recurrent, .. },
-        ) = (
-            self.adapting.as_mut(),
-            self.play.as_mut(),
-            model,
-            &mut self.driver,
-        ) {
+        if let (Some(adapting), Some((policy, copies, cache))) = (self.adapting.as_mut(), model) {
             let (setting, loss) = policy.adaptation().expect("only adaptive runs adapt");
             let inner_step = !self.done && adapting.due(setting);
-            let adapted = if inner_step {
-                adapted_parameters(policy)
-            } else {
-                Default::default()
-            };
-            let keep: &[usize] = if self.done { &[] } else { &[0] };
-            let device = policy.critic.bias.val().device();
-            let next = play.end_step(
-                loss,
-                setting,
-                &adapted,
-                &mut [&mut *adapting],
-                keep,
-                (**recurrent).clone(),
-                copies,
-                &device,
-            );
-            if let Some(next) = next {
-                **recurrent = next;
-            }
             if inner_step {
+                let device = policy.critic.bias.val().device();
+                take_inner_steps(
+                    policy,
+                    loss,
+                    setting,
+                    &adapted_parameters(policy),
+                    cache,
+                    vec![(&self.world, &mut *adapting)],
+                    &autodiff_of(&device),
+                    copies,
+                );
                 self.adapted_norm = adapting.delta.norm();
             }
             adaptation = Some(AdaptView {
