@@ -168,9 +168,9 @@ impl EpisodeDelta {
         }
     }
 
-    /// One inner step, SAVN's SGD step on L_φ (docs/ADAPTIVE.md §2): Δ −= α × episode `e`'s step of
-    /// `grads` (as [`InputTape::episode_gradients`](crate::tape::InputTape::episode_gradients)
-    /// gives them) over the adapted parameters `shapes`, counted.
+    /// One inner step, SAVN's SGD step on L_φ (docs/ADAPTIVE.md §2): Δ −= α × episode `e`'s
+    /// step of `grads` (as [`InputTape::episode_gradients`] gives them) over the adapted
+    /// parameters `shapes`, counted.
     pub fn take_inner_step(
         &mut self,
         grads: &HashMap<ParamId, Gradient>,
@@ -584,9 +584,6 @@ mod tests {
         assert!((dense.squared_norm() - want).abs() <= 1e-6 * want);
     }
 
-    /// Two inner steps on three episodes with their own windows, in the batch's low-rank form,
-    /// then one more window: its outputs equal each episode's materialised copy θ_0 + Δ run
-    /// alone, and so does each step's gradient (plain autodiff on the copy).
     /// The premise of an inner step's replay: the window replayed through the tape, on the
     /// autodiff device, computes the played (plain) steps' numbers to rounding (not bit for bit:
     /// the tape multiplies by its own weight copies, laid out for backward), so the gradient is
@@ -665,6 +662,9 @@ mod tests {
         }
     }
 
+    /// Two inner steps on three episodes with their own windows, in the batch's low-rank form,
+    /// then one more window: its outputs equal each episode's materialised copy θ_0 + Δ run
+    /// alone, and so does each step's gradient (plain autodiff on the copy).
     #[test]
     fn low_rank_adapted_batch_equals_materialised_copies() {
         let ad = Device::flex().autodiff();
