@@ -592,15 +592,12 @@ mod tests {
     fn a_taped_adapted_step_equals_the_plain_step_to_rounding() {
         let device = Device::flex();
         let ad = device.clone().autodiff();
-        for kind in [
-            ModelKind::Ours,
-            ModelKind::Baseline,
-            ModelKind::NoTarget,
-            ModelKind::NoAction,
-            ModelKind::NoMemory,
-            ModelKind::Beta1,
-            ModelKind::Mha,
-        ] {
+        // Every kind `train --adapt` accepts (Scene Prior and the detector kinds train
+        // non-adaptive).
+        let adaptive = ModelKind::ALL
+            .into_iter()
+            .filter(|&k| k != ModelKind::ScenePrior && !k.uses_detections());
+        for kind in adaptive {
             let policy = adaptive_policy(kind, &device);
             let phi = policy.learned_loss.as_ref().unwrap();
             let windows: Vec<Window> = (0..3).map(|e| window(7 + e)).collect();
@@ -649,10 +646,10 @@ mod tests {
                     false,
                 );
                 for (t, (p, q)) in plain.logits.iter().zip(&taped.logits).enumerate() {
-                    let (p, q) = (floats(p.clone()), floats(q.clone().inner()));
-                    let norm = |v: &[f32]| v.iter().map(|x| x * x).sum::<f32>().sqrt();
-                    let diff: Vec<f32> = p.iter().zip(&q).map(|(x, y)| x - y).collect();
-                    let relative = norm(&diff) / norm(&p);
+                    let relative = crate::model::relative_difference(
+                        &floats(p.clone()),
+                        &floats(q.clone().inner()),
+                    );
                     assert!(
                         relative < 1e-5,
                         "{kind:?}, adapted {adapted}, step {t}: {relative}"
