@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Ships trained agents to the page: copies one frozen encoder and three policies' manifests into
 # web/weights/ (ours, ours-adaptive and the baseline), links each policy's f32 weights where they
-# were published (web/weights/NAME.bpk is a relative symlink into docs/results/, so a ship adds
-# no second 30 MB copy to the repository), writes their int8 copies (eval quantise), scores
-# every one of them, f32 and int8, on the 1000 test episodes into docs/results/shipped/ and the
-# f32 ones on the 250 zero-shot episodes into docs/results/zeroshot/shipped-*, and rewrites the
-# fixtures the page's Node test compares against (the first 50 episodes of ours' and ours-adaptive-int8's
-# native traces). A policy trained on another encoder than ENCODER is refused. SCENE_PRIOR=PATH
-# (optional) ships the Scene Prior agent too, as web/weights/scene-prior.* and its int8 copy,
-# listed after the three.
+# were published (web/weights/NAME.bpk is a relative symlink into docs/results/, so a ship adds no
+# second 30 MB copy to the repository), writes their int8 copies (eval quantise), scores every one
+# of them, f32 and int8, on the 1000 test episodes into docs/results/shipped/ and the f32 ones on
+# the 250 zero-shot episodes into docs/results/zeroshot/shipped-*, and rewrites the fixtures the
+# page's Node test compares against (the first 50 episodes of ours' and ours-adaptive-int8's native
+# traces). A policy trained on another encoder than ENCODER is refused. SCENE_PRIOR=PATH (optional)
+# ships the Scene Prior agent too, as web/weights/scene-prior.* and its int8 copy, listed after the
+# three.
 #
 #   ENCODER=runs/encoder-v4 OURS=docs/results/reproduce-v4/ours-s3/weights/ours \
 #   ADAPTIVE=docs/results/reproduce-v4/ours-adaptive-s3/weights/ours-adaptive \
