@@ -172,6 +172,9 @@ pub struct InputTape {
     cell_blocks: HashMap<ParamId, Tensor<3>>,
     records: Vec<Record>,
     attended: Vec<AttendedInput>,
+    /// Terms that depend on θ alone, computed once per episode of the rollout (the Scene Prior
+    /// branch's node terms: [`InputTape::episode_constant`]).
+    episode_constants: HashMap<usize, Tensor<3>>,
 }
 
 /// Untracked copies of a policy's weights that tapes read (for the LSTM, contiguous copies of
@@ -243,20 +246,41 @@ impl InputTape {
         self.rows.extend_from_slice(episodes);
     }
 
+    /// The episode of batch row `b` at the current step.
+    pub fn row_episode(&self, b: usize) -> usize {
+        if self.rows.is_empty() {
+            b
+        } else {
+            self.rows[b]
+        }
+    }
+
+    /// Episode `e`'s term that depends on θ alone, made by `make` once per rollout: `make`
+    /// runs with the tape's rows set to `[e]`, so that its records are that episode's, and the
+    /// rows are then restored. Every step that reuses the term adds its output gradient to the
+    /// same records, so each episode's gradient stays its own (the rounds' per-episode steps).
+    pub fn episode_constant(
+        tape: &mut Option<&mut InputTape>,
+        e: usize,
+        make: impl FnOnce(&mut Option<&mut InputTape>) -> Tensor<3>,
+    ) -> Tensor<3> {
+        let t = tape.as_deref_mut().expect("a tape");
+        if let Some(term) = t.episode_constants.get(&e) {
+            return term.clone();
+        }
+        let rows = std::mem::replace(&mut t.rows, vec![e]);
+        let term = make(tape);
+        let t = tape.as_deref_mut().expect("a tape");
+        t.rows = rows;
+        t.episode_constants.insert(e, term.clone());
+        term
+    }
+
     /// The episode of each of `n` rows of a step with `batch` rows (`n = batch × inner`, rows of
     /// one batch entry contiguous).
     fn row_episodes(&self, batch: usize, n: usize) -> Vec<usize> {
         let inner = n / batch;
-        (0..n)
-            .map(|r| {
-                let b = r / inner;
-                if self.rows.is_empty() {
-                    b
-                } else {
-                    self.rows[b]
-                }
-            })
-            .collect()
+        (0..n).map(|r| self.row_episode(r / inner)).collect()
     }
 
     fn untracked(&mut self, w: &Param<Tensor<2>>) -> Tensor<2> {

@@ -1181,7 +1181,8 @@ mod tests {
 
     /// The tape equals plain autodiff when episodes finish and leave the batch (rows 0 and 2
     /// go on after two steps, in the rollout's way: `set_rows` and `Recurrent::rows`), for
-    /// every kind whose LSTM input the tape keeps factored by cell, and for the baseline.
+    /// every kind whose LSTM input the tape keeps factored by cell, for the baseline, and for
+    /// Scene Prior (whose node terms the tape keeps per episode).
     #[test]
     fn taped_gradients_equal_plain_autodiff_as_the_batch_shrinks() {
         let d = device().autodiff();
@@ -1190,6 +1191,7 @@ mod tests {
             ModelKind::NoTarget,
             ModelKind::NoMemory,
             ModelKind::Baseline,
+            ModelKind::ScenePrior,
             ModelKind::Org,
             ModelKind::OursOrg,
         ] {

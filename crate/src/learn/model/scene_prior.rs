@@ -10,6 +10,7 @@ use crate::catalog::ObjectClass;
 use crate::encoder::Encoder;
 use crate::rng::Rng;
 use crate::scene_graph::{node_classes, SceneGraph};
+use crate::tape::InputTape;
 use crate::words::WordVectors;
 use burn::module::Param;
 use burn::prelude::*;
@@ -145,27 +146,62 @@ impl ScenePriorGraph {
     }
 
     /// The branch's output [B, 512] (SAVN's `gcn_embed`).
+    ///
+    /// The first graph layer is computed in factors. Its input is X = [1·cᵀ, E] per batch row:
+    /// the class embedding c, the same on every node, beside the node words' embedding E, the
+    /// same in every row. So A·X·W0 = r ⊗ (c·W0_c) + (A·E)·W0_w, with r = A·1 the adjacency's
+    /// row sums and W0_c, W0_w the rows of W0 that meet c and E: one product row per batch row
+    /// plus a node term that depends on θ alone, computed once per step without a tape and once
+    /// per episode of a rollout with one ([`InputTape::episode_constant`]). The same sum as
+    /// multiplying all 44 node rows of every batch row by W0 (`embed_directly` in the tests).
     pub fn embed(&self, features: Tensor<3>, path: &mut LinearPath) -> Tensor<2> {
         let [b, _, _] = features.dims();
-        let [n, d_w] = self.node_words.dims();
-        let scores = self.class_scores(features);
+        let n = self.node_words.dims()[0];
         let class = self
             .class_embed
-            .forward_taped(scores, path)
-            .unsqueeze_dim::<3>(1)
-            .repeat_dim(1, n);
-        let words = self
-            .node_words
-            .val()
-            .inner()
-            .unsqueeze_dim::<3>(0)
-            .expand([b, n, d_w]);
-        let words = self.word_embed.forward_taped(words, path);
-        let x = Tensor::cat(vec![class, words], 2); // [B, nodes, 1024]
-        let x = relu(self.w0.forward_taped(self.propagate(x, path), path));
+            .forward_taped(self.class_scores(features), path);
+        let node_terms = match path.tape.is_some() {
+            true => {
+                let deltas = path.deltas;
+                let per_row: Vec<Tensor<3>> = (0..b)
+                    .map(|row| {
+                        let e = path.tape.as_deref().expect("a tape").row_episode(row);
+                        InputTape::episode_constant(&mut path.tape, e, |tape| {
+                            let mut own = LinearPath {
+                                tape: tape.as_deref_mut(),
+                                deltas,
+                            };
+                            self.node_terms(&mut own)
+                        })
+                    })
+                    .collect();
+                Tensor::cat(per_row, 0)
+            }
+            false => self.node_terms(path).repeat_dim(0, b),
+        };
+        let row_sums = node_terms.clone().narrow(2, 0, 1); // [B, nodes, 1]
+        let words = node_terms.narrow(2, 1, GRAPH_WIDTH); // [B, nodes, 1024]
+        let padded = Tensor::cat(vec![class.clone(), class.zeros_like()], 1);
+        let class = self.w0.forward_taped(padded, path).unsqueeze_dim::<3>(1); // [B, 1, 1024]
+        let x = relu(row_sums * class.repeat_dim(1, n) + words);
         let x = relu(self.w1.forward_taped(self.propagate(x, path), path));
         let x = relu(self.w2.forward_taped(self.propagate(x, path), path)); // [B, nodes, 1]
         self.final_map.forward_taped(x.reshape([b, n]), path)
+    }
+
+    /// The first graph layer's terms that depend on θ alone, [1, nodes, 1 + 1024]: per node the
+    /// adjacency's row sum r = A·1, then the word half of the layer, (A·E)·W0_w (the words'
+    /// embedding E propagated, through W0's rows that meet it: zeros stand for the class half).
+    fn node_terms(&self, path: &mut LinearPath) -> Tensor<3> {
+        let [n, _] = self.node_words.dims();
+        let device = self.class_embed.bias.val().device();
+        let words = self.node_words.val().inner().unsqueeze_dim::<3>(0);
+        let words = self.propagate(self.word_embed.forward_taped(words, path), path);
+        let padded = Tensor::cat(vec![words.zeros_like(), words], 2); // [1, nodes, 1024]
+        let words = self.w0.forward_taped(padded, path);
+        let ones = Tensor::<3>::ones([1, n, 1], &device).inner();
+        let row_sums = self.propagate(ones, path);
+        Tensor::cat(vec![row_sums, words], 2)
     }
 
     /// A·X per batch row for node features X [B, nodes, width]: the rows of Xᵀ through Aᵀ.
@@ -234,5 +270,78 @@ mod tests {
             .try_to_vec::<f32>()
             .unwrap();
         assert_eq!(a0, SceneGraph::committed().unwrap().normalised_adjacency());
+    }
+
+    /// The branch as SAVN writes it: every node row of every batch row through W0.
+    fn embed_directly(graph: &ScenePriorGraph, features: Tensor<3>) -> Tensor<2> {
+        let mut path = LinearPath::default();
+        let [b, _, _] = features.dims();
+        let [n, d_w] = graph.node_words.dims();
+        let class = graph
+            .class_embed
+            .forward(graph.class_scores(features))
+            .unsqueeze_dim::<3>(1)
+            .repeat_dim(1, n);
+        let words = graph
+            .node_words
+            .val()
+            .unsqueeze_dim::<3>(0)
+            .expand([b, n, d_w]);
+        let x = Tensor::cat(vec![class, graph.word_embed.forward(words)], 2);
+        let x = relu(
+            graph
+                .w0
+                .forward_taped(graph.propagate(x, &mut path), &mut path),
+        );
+        let x = relu(
+            graph
+                .w1
+                .forward_taped(graph.propagate(x, &mut path), &mut path),
+        );
+        let x = relu(
+            graph
+                .w2
+                .forward_taped(graph.propagate(x, &mut path), &mut path),
+        );
+        graph.final_map.forward(x.reshape([b, n]))
+    }
+
+    /// The first graph layer in factors (row sums times the class row, plus the node term)
+    /// gives what multiplying every node row by W0 gives, with an adjacency whose rows sum
+    /// differently (as training leaves it).
+    #[test]
+    fn the_factored_first_layer_equals_every_node_through_w0() {
+        let device = Device::flex();
+        let words = WordVectors::builtin();
+        let config = ModelConfig::new(ModelKind::ScenePrior, FEATURE_DIM, words.dim());
+        let mut policy = Policy::new(config, 3, &device);
+        let mut rng = Rng::new(9);
+        let graph = policy.scene_prior.take().unwrap();
+        let n = graph.node_words.dims()[0];
+        let a: Vec<f32> = (0..n * n).map(|_| rng.range(0.0, 0.2)).collect();
+        let graph = ScenePriorGraph {
+            adjacency_t: BiasFree::from_values(a, n, n, &device),
+            ..graph
+        };
+        let b = 3;
+        let cells: Vec<f32> = (0..b * 49 * FEATURE_DIM)
+            .map(|_| rng.range(-1.0, 1.0))
+            .collect();
+        let features =
+            Tensor::<3>::from_data(TensorData::new(cells, [b, 49, FEATURE_DIM]), &device);
+        let factored = graph.embed(features.clone(), &mut LinearPath::default());
+        let direct = embed_directly(&graph, features);
+        let (x, y) = (
+            factored.into_data().try_to_vec::<f32>().unwrap(),
+            direct.into_data().try_to_vec::<f32>().unwrap(),
+        );
+        let scale = y.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        assert!(scale > 1e-3, "the branch's output is not all zero");
+        let worst = x
+            .iter()
+            .zip(&y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f32::max);
+        assert!(worst <= 1e-5 * scale, "differs by {worst} (scale {scale})");
     }
 }
