@@ -4,7 +4,8 @@
 # written; the old folder moved aside, the new one not yet in place) and by SIGKILL at random
 # moments, resumed with --resume after every stop. The finished run must equal the uninterrupted
 # one bit for bit (checkpoint weights, optimiser state, exported weights) and its log must hold
-# every update once, with the same losses, returns and validation figures.
+# every update once, with the same losses, returns and validation figures. Midway the run is
+# carried to another folder and back by scripts/carry.sh, as between two sittings.
 #   scripts/kill_resume.sh [work-dir]      KILLS=8 for more random kills (default 6)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -32,6 +33,17 @@ for point in checkpoint-files checkpoint-swap; do
   stops=$((stops + 1))
 done
 [ -d "$root/killed/checkpoint.old" ] || fail "the abort between the renames left no checkpoint.old"
+# Carried over as between two sittings (scripts/carry.sh: saved, the folder removed, restored
+# elsewhere and moved back), the run goes on from the copy.
+sitting=$root/sitting
+rm -rf "$sitting" "$root/carried"
+mkdir -p "$sitting"
+mv "$root/killed" "$sitting/run"
+cp "$root/killed.log" "$sitting/train.log"
+scripts/carry.sh save "$sitting" "$root/carried" >/dev/null || fail "carry.sh save failed"
+rm -rf "$sitting"
+scripts/carry.sh restore "$root/carried" "$sitting" >/dev/null || fail "carry.sh restore failed"
+mv "$sitting/run" "$root/killed"
 # SIGKILL at random moments of training: each time once the log reaches a random update past
 # the checkpoint resumed from, after a random delay of up to 0.3 s. The log line of a
 # checkpoint's update is written just before its save, so some kills land inside a save.
@@ -75,4 +87,4 @@ node -e '
   });
 ' "$root/ref/log.jsonl" "$root/killed/log.jsonl" || fail "the resumed log differs from the uninterrupted one"
 resumes=$(grep -c "resuming at update" "$root/killed.log" || true)
-echo "kill_resume: $stops stops (2 aborts inside saves, the rest SIGKILLs during training), $resumes resumes from a checkpoint; weights, optimiser state and log equal the uninterrupted run's"
+echo "kill_resume: $stops stops (2 aborts inside saves, the rest SIGKILLs during training), $resumes resumes from a checkpoint, one carry (scripts/carry.sh); weights, optimiser state and log equal the uninterrupted run's"

@@ -21,7 +21,9 @@
 #
 # Every run lives in runs/reproduce/<system>-s<seed>/ (checkpoints, log, curve, weights,
 # test.json). A finished run (test.json present) is skipped; a run cut off, or stopped by the
-# cap before its budget, resumes from its last checkpoint.
+# cap before its budget, resumes from its last checkpoint. runs/ does not outlive a checkout:
+# `scripts/carry.sh save RUN DEST` copies what a cut run's resume needs into a folder to commit,
+# `restore` puts it back.
 #
 # The adaptive rows are the paper's systems: SAVN (`savn`: the baseline with SAVN's inner steps
 # and learned loss), Ours (A2C) (`ours-adaptive`), Ours (A3C) (`ours-a3c`) and Table 2's adaptive
