@@ -175,6 +175,9 @@ pub struct InputTape {
     /// Terms that depend on θ alone, computed once per episode of the rollout (the Scene Prior
     /// branch's node terms: [`InputTape::episode_constant`]).
     episode_constants: HashMap<usize, Tensor<3>>,
+    /// Outputs that depend on θ and an input the episode has met before, by episode and the
+    /// input's bits (the Scene Prior branch on a repeated view: [`InputTape::episode_output`]).
+    episode_outputs: HashMap<(usize, Vec<u32>), Tensor<2>>,
 }
 
 /// Untracked copies of a policy's weights that tapes read (for the LSTM, contiguous copies of
@@ -264,16 +267,41 @@ impl InputTape {
         e: usize,
         make: impl FnOnce(&mut Option<&mut InputTape>) -> Tensor<3>,
     ) -> Tensor<3> {
-        let t = tape.as_deref_mut().expect("a tape");
-        if let Some(term) = t.episode_constants.get(&e) {
+        if let Some(term) = tape.as_deref().expect("a tape").episode_constants.get(&e) {
             return term.clone();
         }
-        let rows = std::mem::replace(&mut t.rows, vec![e]);
-        let term = make(tape);
+        let term = InputTape::with_rows(tape, &[e], make);
         let t = tape.as_deref_mut().expect("a tape");
-        t.rows = rows;
         t.episode_constants.insert(e, term.clone());
         term
+    }
+
+    /// Runs `make` on a batch whose row i is episode `episodes[i]` (records made meanwhile are
+    /// those episodes'), then restores the step's rows.
+    pub fn with_rows<T>(
+        tape: &mut Option<&mut InputTape>,
+        episodes: &[usize],
+        make: impl FnOnce(&mut Option<&mut InputTape>) -> T,
+    ) -> T {
+        let t = tape.as_deref_mut().expect("a tape");
+        let rows = std::mem::replace(&mut t.rows, episodes.to_vec());
+        let out = make(tape);
+        tape.as_deref_mut().expect("a tape").rows = rows;
+        out
+    }
+
+    /// Episode `e`'s output [1, n] for an input whose bits are `key`, if the episode has made
+    /// one ([`InputTape::keep_episode_output`]). Reusing it adds the new step's output gradient
+    /// to the records that made it, all of them the episode's, so the gradients are those of
+    /// computing it again.
+    pub fn episode_output(&self, e: usize, key: &[u32]) -> Option<Tensor<2>> {
+        // A borrowed key cannot look up a (usize, Vec) tuple; the copy is a few dozen words.
+        self.episode_outputs.get(&(e, key.to_vec())).cloned()
+    }
+
+    /// Keeps episode `e`'s output [1, n] for the input whose bits are `key`.
+    pub fn keep_episode_output(&mut self, e: usize, key: Vec<u32>, output: Tensor<2>) {
+        self.episode_outputs.insert((e, key), output);
     }
 
     /// The episode of each of `n` rows of a step with `batch` rows (`n = batch × inner`, rows of

@@ -721,6 +721,19 @@ mod tests {
         }
     }
 
+    /// Rows `rows` of [`seen`]'s `b` views for `seed`.
+    fn seen_rows(kind: ModelKind, b: usize, rows: &[usize], seed: u64, device: &Device) -> Percept {
+        let all = seen(kind, b, seed, device);
+        let index = || {
+            let ids: Vec<i64> = rows.iter().map(|&r| r as i64).collect();
+            Tensor::<1, Int>::from_data(TensorData::new(ids, [rows.len()]), device)
+        };
+        Percept {
+            cells: all.cells.select(0, index()),
+            detections: all.detections.map(|t| t.select(0, index())),
+        }
+    }
+
     /// Both detector-setting policies act on the detections; ORG knows its target by the
     /// indicator alone (its word vector changes nothing), ours on ORG by its word vector too.
     #[test]
@@ -1095,8 +1108,14 @@ mod tests {
             let b = live.len();
             let w: Vec<f32> = live.iter().map(|&r| weights[r]).collect();
             let w = Tensor::<2>::from_data(TensorData::new(w, [b, 1]), d);
+            // The last step shows each live episode its view of step 1 again (a turn undone),
+            // which Scene Prior's branch then reuses.
+            let view = match t {
+                3 => seen_rows(p.config.kind, 3, &live, 41, d),
+                _ => seen(p.config.kind, b, 40 + t, d),
+            };
             let out = p.step_taped(
-                seen(p.config.kind, b, 40 + t, d),
+                view,
                 random2([b, DW], 50, d),
                 &st,
                 Some(&mut rng),

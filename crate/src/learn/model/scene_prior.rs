@@ -145,7 +145,65 @@ impl ScenePriorGraph {
         sigmoid(logits.max_dim(1).reshape([b, classes]))
     }
 
-    /// The branch's output [B, 512] (SAVN's `gcn_embed`).
+    /// The branch's output [B, 512] (SAVN's `gcn_embed`) for the cell features [B, 49, d_v].
+    ///
+    /// The branch is a function of the image's class scores alone (and of θ, fixed through a
+    /// rollout), and an episode often meets the same scores again: a turn undone, a blocked
+    /// move, a look down and back up (in the first 50 test episodes of the shipped ours, at most
+    /// 65% of the views were new to their episode, counting every move as a success). So with
+    /// a tape and no adapted parameters, a row whose episode has met its scores before reuses
+    /// that output ([`InputTape::episode_output`]) and only the other rows go through
+    /// [`ScenePriorGraph::branch`], as one batch. The reused output's gradient adds to the
+    /// records that made it, all of them the episode's: the same gradients as computing it
+    /// again. Adapted parameters change within an episode, so they take the branch every step.
+    pub fn embed(&self, features: Tensor<3>, path: &mut LinearPath) -> Tensor<2> {
+        let scores = self.class_scores(features);
+        if path.tape.is_none() || path.deltas.is_some() {
+            return self.branch(scores, path);
+        }
+        let [b, classes] = scores.dims();
+        let bits: Vec<u32> = scores
+            .clone()
+            .into_data()
+            .iter::<f32>()
+            .map(f32::to_bits)
+            .collect();
+        let key = |r: usize| &bits[r * classes..(r + 1) * classes];
+        let tape = path.tape.as_deref().expect("a tape");
+        let episodes: Vec<usize> = (0..b).map(|r| tape.row_episode(r)).collect();
+        // One row per episode in a step, so the new rows' keys are distinct.
+        let new: Vec<usize> = (0..b)
+            .filter(|&r| tape.episode_output(episodes[r], key(r)).is_none())
+            .collect();
+        if !new.is_empty() {
+            let index = Tensor::<1, Int>::from_data(
+                TensorData::new(new.iter().map(|&r| r as i64).collect(), [new.len()]),
+                &scores.device(),
+            );
+            let new_episodes: Vec<usize> = new.iter().map(|&r| episodes[r]).collect();
+            let out = InputTape::with_rows(&mut path.tape, &new_episodes, |tape| {
+                let mut own = LinearPath {
+                    tape: tape.as_deref_mut(),
+                    deltas: None,
+                };
+                self.branch(scores.select(0, index), &mut own)
+            });
+            let tape = path.tape.as_deref_mut().expect("a tape");
+            for (i, &r) in new.iter().enumerate() {
+                tape.keep_episode_output(episodes[r], key(r).to_vec(), out.clone().narrow(0, i, 1));
+            }
+        }
+        let tape = path.tape.as_deref().expect("a tape");
+        let rows = (0..b)
+            .map(|r| {
+                tape.episode_output(episodes[r], key(r))
+                    .expect("kept above")
+            })
+            .collect();
+        Tensor::cat(rows, 0)
+    }
+
+    /// The branch's output [B, 512] for the class scores [B, classes].
     ///
     /// The first graph layer is computed in factors. Its input is X = [1·cᵀ, E] per batch row:
     /// the class embedding c, the same on every node, beside the node words' embedding E, the
@@ -154,12 +212,10 @@ impl ScenePriorGraph {
     /// plus a node term that depends on θ alone, computed once per step without a tape and once
     /// per episode of a rollout with one ([`InputTape::episode_constant`]). The same sum as
     /// multiplying all 44 node rows of every batch row by W0 (`embed_directly` in the tests).
-    pub fn embed(&self, features: Tensor<3>, path: &mut LinearPath) -> Tensor<2> {
-        let [b, _, _] = features.dims();
+    fn branch(&self, scores: Tensor<2>, path: &mut LinearPath) -> Tensor<2> {
+        let [b, _] = scores.dims();
         let n = self.node_words.dims()[0];
-        let class = self
-            .class_embed
-            .forward_taped(self.class_scores(features), path);
+        let class = self.class_embed.forward_taped(scores, path);
         let node_terms = match path.tape.is_some() {
             true => {
                 let deltas = path.deltas;
