@@ -724,13 +724,9 @@ mod tests {
     /// Rows `rows` of [`seen`]'s `b` views for `seed`.
     fn seen_rows(kind: ModelKind, b: usize, rows: &[usize], seed: u64, device: &Device) -> Percept {
         let all = seen(kind, b, seed, device);
-        let index = || {
-            let ids: Vec<i64> = rows.iter().map(|&r| r as i64).collect();
-            Tensor::<1, Int>::from_data(TensorData::new(ids, [rows.len()]), device)
-        };
         Percept {
-            cells: all.cells.select(0, index()),
-            detections: all.detections.map(|t| t.select(0, index())),
+            cells: all.cells.select(0, row_index(rows, device)),
+            detections: all.detections.map(|t| t.select(0, row_index(rows, device))),
         }
     }
 

@@ -5,7 +5,7 @@
 //! target and the action.
 
 use super::layers::{BiasFree, Dense};
-use super::LinearPath;
+use super::{row_index, LinearPath};
 use crate::catalog::ObjectClass;
 use crate::encoder::Encoder;
 use crate::rng::Rng;
@@ -171,15 +171,13 @@ impl ScenePriorGraph {
         let key = |r: usize| &bits[r * classes..(r + 1) * classes];
         let tape = path.tape.as_deref().expect("a tape");
         let episodes: Vec<usize> = (0..b).map(|r| tape.row_episode(r)).collect();
-        // One row per episode in a step, so the new rows' keys are distinct.
-        let new: Vec<usize> = (0..b)
-            .filter(|&r| tape.episode_output(episodes[r], key(r)).is_none())
+        let mut rows: Vec<Option<Tensor<2>>> = (0..b)
+            .map(|r| tape.episode_output(episodes[r], key(r)))
             .collect();
+        // One row per episode in a step, so the new rows' keys are distinct.
+        let new: Vec<usize> = (0..b).filter(|&r| rows[r].is_none()).collect();
         if !new.is_empty() {
-            let index = Tensor::<1, Int>::from_data(
-                TensorData::new(new.iter().map(|&r| r as i64).collect(), [new.len()]),
-                &scores.device(),
-            );
+            let index = row_index(&new, &scores.device());
             let new_episodes: Vec<usize> = new.iter().map(|&r| episodes[r]).collect();
             let out = InputTape::with_rows(&mut path.tape, &new_episodes, |tape| {
                 let mut own = LinearPath {
@@ -190,17 +188,15 @@ impl ScenePriorGraph {
             });
             let tape = path.tape.as_deref_mut().expect("a tape");
             for (i, &r) in new.iter().enumerate() {
-                tape.keep_episode_output(episodes[r], key(r).to_vec(), out.clone().narrow(0, i, 1));
+                let row = out.clone().narrow(0, i, 1);
+                tape.keep_episode_output(episodes[r], key(r).to_vec(), row.clone());
+                rows[r] = Some(row);
             }
         }
-        let tape = path.tape.as_deref().expect("a tape");
-        let rows = (0..b)
-            .map(|r| {
-                tape.episode_output(episodes[r], key(r))
-                    .expect("kept above")
-            })
-            .collect();
-        Tensor::cat(rows, 0)
+        Tensor::cat(
+            rows.into_iter().map(|t| t.expect("made above")).collect(),
+            0,
+        )
     }
 
     /// The branch's output [B, 512] for the class scores [B, classes].
