@@ -150,6 +150,16 @@ try {
   check(await canvasColours(page, '#panel-b .view') > 50, 'the second view is drawn');
   check(b.every((v) => !v.maps), 'the baseline reports no attention (it has none)');
   await page.screenshot({ path: join(shots, 'side_by_side.png'), fullPage: true });
+  // The paper's other Table 1 rows, when shipped, play side by side with ours too.
+  for (const rival of ['savn-int8', 'scene-prior-int8'].filter((r) => shipped.some((w) => w.name === r))) {
+    await page.selectOption('#agent-b', rival);
+    await page.waitForFunction((r) => window.spatialNav.policies.find((p) => p.name === r).loaded
+      && !document.getElementById('start').disabled, rival, { timeout: 120000 });
+    await playToEnd(page);
+    const r = await page.evaluate(() => window.spatialNav.panels[1].views);
+    check(r.length >= 2 && r.at(-1).done && await canvasColours(page, '#panel-b .view') > 50,
+      `${rival} played the episode side by side with ours (${r.length - 1} steps)`);
+  }
   await page.uncheck('#side-by-side');
 
   // The adaptive agent: it adapts as it plays, and its attention shows with θ_k or with θ_0.
