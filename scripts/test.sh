@@ -199,6 +199,10 @@ cmp -s "$tables/tables.md" "$tables/tables-subcommand.md" || fail "eval tables D
 # The minutes chart of the update-rule comparison, from the smoke run's log.
 cargo run --release --quiet --bin eval -- --minutes-chart "$tables/minutes.png" --log "ours=$smoke/run/log.jsonl" >/dev/null
 [ -s "$tables/minutes.png" ] || fail "no minutes chart"
+# The episodes chart of the budget comparison: the adaptive smoke run drawn after its --init policy.
+cargo run --release --quiet --bin eval -- episodes-chart "$tables/episodes.png" --log "ours=$smoke/run/log.jsonl" \
+  --log "adaptive=$smoke/adaptive/log.jsonl" >/dev/null
+[ -s "$tables/episodes.png" ] || fail "no episodes chart"
 # Wrong model, corrupt and truncated weights are refused with a message naming the problem.
 expect_error() { local want=$1; shift; if out=$("$@" 2>&1); then echo "accepted: $*" >&2; exit 1; fi
   echo "$out" | grep -q "$want" || { echo "expected '$want' in: $out" >&2; exit 1; }; }

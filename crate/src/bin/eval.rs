@@ -52,6 +52,9 @@ enum Command {
     Tables(TablesArgs),
     /// Draw training runs' validation Success against training minutes (PNG).
     MinutesChart(MinutesArgs),
+    /// Draw training runs' validation Success against the episodes their policies have trained,
+    /// an adaptive phase after the episodes of the policy it started from (PNG).
+    EpisodesChart(EpisodesChartArgs),
     /// Draw a scene's top-down map and a strip of egocentric frames (PNG).
     RenderScene(RenderArgs),
     /// Regenerate the committed data (validation and test episodes, scene fingerprints, the
@@ -182,6 +185,21 @@ struct MinutesArgs {
 }
 
 #[derive(clap::Args, Debug)]
+struct EpisodesChartArgs {
+    /// The PNG to write.
+    #[arg(value_name = "PNG")]
+    out: PathBuf,
+    /// A run's training log as LABEL=PATH/log.jsonl (repeat per run). A run started from
+    /// another policy (`train --init`) is drawn after that policy's episodes, read from the
+    /// `init_episodes` of the progress.json beside the log (or in checkpoint/ beside it).
+    #[arg(long, value_name = "LABEL=LOG", required = true)]
+    log: Vec<String>,
+    /// The chart's title.
+    #[arg(long, default_value = "Validation Success against episodes trained")]
+    title: String,
+}
+
+#[derive(clap::Args, Debug)]
 struct RenderArgs {
     /// The scene, ROOM:INDEX (e.g. kitchen:26).
     #[arg(value_name = "ROOM:INDEX")]
@@ -290,6 +308,7 @@ fn main() {
         Command::ProbeEncoder(a) => probe(a),
         Command::Tables(a) => tables(a),
         Command::MinutesChart(a) => minutes_chart(a),
+        Command::EpisodesChart(a) => episodes_chart(a),
         Command::RenderScene(a) => render_scene(a),
         Command::WriteData(a) => write_data(a),
         Command::Quantise(a) => quantise(a),
@@ -486,6 +505,49 @@ fn minutes_chart(args: MinutesArgs) -> Result<(), String> {
         .map_err(|e| format!("cannot write {}: {e}", out.display()))?;
     println!("wrote {}", out.display());
     Ok(())
+}
+
+/// `episodes-chart`: each `LABEL=LOG` run's validation Success by the episodes its policy has
+/// trained.
+fn episodes_chart(args: EpisodesChartArgs) -> Result<(), String> {
+    let mut runs = Vec::new();
+    for spec in &args.log {
+        let (label, path) = spec
+            .split_once('=')
+            .ok_or_else(|| format!("--log wants LABEL=PATH, not '{spec}'"))?;
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+        if spatial_nav::plot::validation_points(&text).is_empty() {
+            return Err(format!("{path} has no validation lines"));
+        }
+        runs.push((label.to_string(), text, init_episodes_beside(path)? as f64));
+    }
+    let img = spatial_nav::plot::validation_by_episodes_image(&args.title, &runs);
+    std::fs::write(&args.out, img.to_png())
+        .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
+
+/// The episodes of the policy a run started from (`init_episodes` of the run's progress, beside
+/// its log as scripts/reproduce.sh publishes it or in the run's checkpoint/): 0 for a run from
+/// scratch or without a progress file.
+fn init_episodes_beside(log: &str) -> Result<u64, String> {
+    let dir = std::path::Path::new(log)
+        .parent()
+        .unwrap_or(std::path::Path::new("."));
+    let candidates = [
+        dir.join("progress.json"),
+        dir.join(spatial_nav::checkpoint::CHECKPOINT_DIR)
+            .join("progress.json"),
+    ];
+    let Some(path) = candidates.iter().find(|p| p.exists()) else {
+        return Ok(0);
+    };
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let progress: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{} is not JSON: {e}", path.display()))?;
+    Ok(progress["init_episodes"].as_u64().unwrap_or(0))
 }
 
 /// `probe-encoder`: the encoder's figures on the validation scenes.

@@ -96,10 +96,18 @@ fn axis_maxima(series: &[Series]) -> (f64, f64) {
 /// One series per run, in the palette's colours: `runs` are (label, log) pairs, `points` each
 /// run's points.
 fn run_series<'a>(runs: &'a [(String, String)], points: &'a [Vec<(f64, f64)>]) -> Vec<Series<'a>> {
-    runs.iter()
+    labelled_series(runs.iter().map(|(label, _)| label.as_str()), points)
+}
+
+/// One series per label, in the palette's colours, with the matching points.
+fn labelled_series<'a>(
+    labels: impl Iterator<Item = &'a str>,
+    points: &'a [Vec<(f64, f64)>],
+) -> Vec<Series<'a>> {
+    labels
         .zip(points)
         .enumerate()
-        .map(|(k, ((label, _), pts))| (label.as_str(), PALETTE[k % PALETTE.len()], pts.as_slice()))
+        .map(|(k, (label, pts))| (label, PALETTE[k % PALETTE.len()], pts.as_slice()))
         .collect()
 }
 
@@ -221,6 +229,24 @@ pub fn validation_by_minutes_image(title: &str, runs: &[(String, String)]) -> Im
     line_plot_image(title, "training minutes", "validation Success (%)", &series)
 }
 
+/// Validation Success against the episodes each run's policy has trained, for several runs on
+/// one raster chart: `runs` are (label, JSONL log, episodes trained before the log's first)
+/// triples. The third is the episodes of the policy a run started from (`train --init`; 0 for a
+/// run from scratch), so that an adaptive phase's curve continues its base's.
+pub fn validation_by_episodes_image(title: &str, runs: &[(String, String, f64)]) -> Image {
+    let points: Vec<Vec<(f64, f64)>> = runs
+        .iter()
+        .map(|(_, log, start)| {
+            validation_points(log)
+                .into_iter()
+                .map(|(x, y)| (x + start, y))
+                .collect()
+        })
+        .collect();
+    let series = labelled_series(runs.iter().map(|(label, _, _)| label.as_str()), &points);
+    line_plot_image(title, "episodes trained", "validation Success (%)", &series)
+}
+
 fn xml(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -274,6 +300,44 @@ mod tests {
             "run b's point and legend"
         );
         assert_eq!(&img.to_png()[1..4], b"PNG");
+    }
+
+    #[test]
+    fn the_episodes_chart_starts_each_run_after_the_episodes_of_its_init_policy() {
+        let base =
+            "{\"episodes\":12,\"val_success\":10.0}\n{\"episodes\":48,\"val_success\":30.0}\n";
+        let adaptive = "{\"episodes\":12,\"val_success\":40.0}\n";
+        let runs = [
+            ("base".to_string(), base.to_string(), 0.0),
+            ("adaptive".to_string(), adaptive.to_string(), 48.0),
+        ];
+        let img = validation_by_episodes_image("v", &runs);
+        let (w, h, ml, mr, mt, mb) = (900.0, 540.0, 70.0, 24.0, 68.0, 60.0);
+        // x runs to 60 (48 + 12), y to 40: the adaptive point's square sits at the top right.
+        let (px, py) = (
+            ml + (w - ml - mr) * 60.0 / 60.0,
+            h - mb - (h - mt - mb) * 40.0 / 40.0,
+        );
+        let at = |x: f64, y: f64| {
+            let i = (y as usize * img.width + x as usize) * 3;
+            [img.rgb[i], img.rgb[i + 1], img.rgb[i + 2]]
+        };
+        assert_eq!(
+            at(px - 1.0, py),
+            hex_colour(PALETTE[1]),
+            "the adaptive run's point, moved by 48"
+        );
+        // Unmoved, it would sit at x = 12 of 60.
+        let unmoved = ml + (w - ml - mr) * 12.0 / 60.0;
+        assert_ne!(at(unmoved, py), hex_colour(PALETTE[1]));
+        assert_eq!(
+            at(
+                ml + (w - ml - mr) * 48.0 / 60.0,
+                h - mb - (h - mt - mb) * 30.0 / 40.0
+            ),
+            hex_colour(PALETTE[0]),
+            "the base's last point"
+        );
     }
 
     #[test]
