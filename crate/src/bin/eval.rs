@@ -491,10 +491,7 @@ fn minutes_chart(args: MinutesArgs) -> Result<(), String> {
     let (out, title) = (&args.out, &args.title);
     let mut runs = Vec::new();
     for spec in &args.log {
-        let (label, path) = spec
-            .split_once('=')
-            .ok_or_else(|| format!("--log wants LABEL=PATH, not '{spec}'"))?;
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+        let (label, path, text) = labelled_log(spec)?;
         if spatial_nav::plot::validation_points_by_minutes(&text).is_empty() {
             return Err(format!("{path} has no validation lines with elapsed_s"));
         }
@@ -507,15 +504,21 @@ fn minutes_chart(args: MinutesArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// A `--log LABEL=PATH` of the charts: the label, the path and the log's text.
+fn labelled_log(spec: &str) -> Result<(&str, &str, String), String> {
+    let (label, path) = spec
+        .split_once('=')
+        .ok_or_else(|| format!("--log wants LABEL=PATH, not '{spec}'"))?;
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+    Ok((label, path, text))
+}
+
 /// `episodes-chart`: each `LABEL=LOG` run's validation Success by the episodes its policy has
 /// trained.
 fn episodes_chart(args: EpisodesChartArgs) -> Result<(), String> {
     let mut runs = Vec::new();
     for spec in &args.log {
-        let (label, path) = spec
-            .split_once('=')
-            .ok_or_else(|| format!("--log wants LABEL=PATH, not '{spec}'"))?;
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+        let (label, path, text) = labelled_log(spec)?;
         if spatial_nav::plot::validation_points(&text).is_empty() {
             return Err(format!("{path} has no validation lines"));
         }
