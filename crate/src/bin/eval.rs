@@ -432,11 +432,7 @@ fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<(RunResult, Option<PathB
                 .ok()
                 .and_then(|t| spatial_nav::artifacts::Manifest::from_json(&t).ok())
         });
-        // A run folder's checkpoint progress, or the published copy beside its log.
-        let progress = ["checkpoint/progress.json", "progress.json"]
-            .iter()
-            .find_map(|f| std::fs::read_to_string(run_dir.join("run").join(f)).ok())
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+        let progress = run_progress(&run_dir.join("run")).ok().flatten();
         let minutes = progress
             .as_ref()
             .and_then(|v| v["elapsed_s"].as_f64())
@@ -531,26 +527,34 @@ fn episodes_chart(args: EpisodesChartArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// The episodes of the policy a run started from (`init_episodes` of the run's progress, beside
-/// its log as scripts/reproduce.sh publishes it or in the run's checkpoint/): 0 for a run from
-/// scratch or without a progress file.
+/// The episodes of the policy a run started from (`init_episodes` of the progress of the run
+/// folder holding the log): 0 for a run from scratch or without a progress file.
 fn init_episodes_beside(log: &str) -> Result<u64, String> {
     let dir = std::path::Path::new(log)
         .parent()
         .unwrap_or(std::path::Path::new("."));
-    let candidates = [
-        dir.join("progress.json"),
-        dir.join(spatial_nav::checkpoint::CHECKPOINT_DIR)
+    Ok(run_progress(dir)?
+        .and_then(|v| v["init_episodes"].as_u64())
+        .unwrap_or(0))
+}
+
+/// A run folder's progress: its checkpoint's (`checkpoint/progress.json`), or the copy
+/// scripts/reproduce.sh publishes beside the log (`progress.json`); `None` without either.
+fn run_progress(run: &std::path::Path) -> Result<Option<serde_json::Value>, String> {
+    let Some(path) = [
+        run.join(spatial_nav::checkpoint::CHECKPOINT_DIR)
             .join("progress.json"),
-    ];
-    let Some(path) = candidates.iter().find(|p| p.exists()) else {
-        return Ok(0);
+        run.join("progress.json"),
+    ]
+    .into_iter()
+    .find(|p| p.exists()) else {
+        return Ok(None);
     };
-    let text = std::fs::read_to_string(path)
+    let text = std::fs::read_to_string(&path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let progress: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| format!("{} is not JSON: {e}", path.display()))?;
-    Ok(progress["init_episodes"].as_u64().unwrap_or(0))
+    serde_json::from_str(&text)
+        .map(Some)
+        .map_err(|e| format!("{} is not JSON: {e}", path.display()))
 }
 
 /// `probe-encoder`: the encoder's figures on the validation scenes.
