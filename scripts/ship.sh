@@ -7,8 +7,8 @@
 # the 250 zero-shot episodes into docs/results/zeroshot/shipped-*, and rewrites the fixtures the
 # page's Node test compares against (the first 50 episodes of ours' and ours-adaptive-int8's native
 # traces). A policy trained on another encoder than ENCODER is refused. SCENE_PRIOR=PATH (optional)
-# ships the Scene Prior agent too, as web/weights/scene-prior.* and its int8 copy, listed after the
-# three.
+# ships the Scene Prior agent too, as web/weights/scene-prior.* and its int8 copy, and SAVN=PATH
+# (optional) the SAVN agent as web/weights/savn.* and its int8 copy, listed after the three.
 #
 #   ENCODER=runs/encoder-v4 OURS=docs/results/reproduce-v4/ours-s3/weights/ours \
 #   ADAPTIVE=docs/results/reproduce-v4/ours-adaptive-s3/weights/ours-adaptive \
@@ -35,6 +35,7 @@ encoder_sha=$(field "$ENCODER/encoder.json" sha256)
 pairs=("ours-adaptive:$ADAPTIVE" "ours:$OURS" "baseline:$BASELINE")
 names=(ours-adaptive ours baseline)
 if [ -n "${SCENE_PRIOR:-}" ]; then pairs+=("scene-prior:$SCENE_PRIOR"); names+=(scene-prior); fi
+if [ -n "${SAVN:-}" ]; then pairs+=("savn:$SAVN"); names+=(savn); fi
 int8s=("${names[@]/%/-int8}")
 for pair in "${pairs[@]}"; do
   want=${pair%%:*} path=${pair#*:}
