@@ -81,6 +81,26 @@ pub type Series<'a> = (&'a str, &'a str, &'a [(f64, f64)]);
 /// The axes' ends of a plot of `series`: x to the data's maximum (at least 1), y to the data's
 /// maximum (at least 10) rounded up to a multiple of 5, so the five gridlines fall on whole
 /// numbers and their labels are exact.
+/// Round gridlines for an x axis whose data reach `xmax`: multiples of a step of 1, 2, 2.5 or 5
+/// times a power of ten, the fewest (at most six) that reach `xmax`, from 0. A chart of 138,624
+/// episodes gets 0, 25000, …, 150000 rather than fifths of 138,624.
+fn x_ticks(xmax: f64) -> Vec<f64> {
+    let xmax = xmax.max(f64::MIN_POSITIVE);
+    let mut magnitude = 10f64.powf((xmax / 6.0).log10().floor());
+    let step = loop {
+        if let Some(m) = [1.0, 2.0, 2.5, 5.0]
+            .iter()
+            .map(|m| m * magnitude)
+            .find(|step| (xmax / step).ceil() <= 6.0)
+        {
+            break m;
+        }
+        magnitude *= 10.0;
+    };
+    let n = (xmax / step - 1e-9).ceil().max(1.0) as usize;
+    (0..=n).map(|k| step * k as f64).collect()
+}
+
 fn axis_maxima(series: &[Series]) -> (f64, f64) {
     let xmax = series
         .iter()
@@ -173,7 +193,11 @@ fn hex_colour(c: &str) -> [u8; 3] {
 /// colours, with the 5×7 font. Each point is marked with a small square.
 pub fn line_plot_image(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Image {
     let (w, h, ml, mr, mt, mb) = (900i64, 540i64, 70i64, 24i64, 68i64, 60i64);
-    let (xmax, ymax) = axis_maxima(series);
+    let (data_xmax, ymax) = axis_maxima(series);
+    let xticks = x_ticks(data_xmax);
+    let xmax = *xticks
+        .last()
+        .expect("x_ticks gives at least 0 and one step");
     let px = |x: f64| (ml as f64 + (w - ml - mr) as f64 * x / xmax) as f32;
     let py = |y: f64| (h as f64 - mb as f64 - (h - mt - mb) as f64 * y / ymax) as f32;
     let (black, grey) = ([0, 0, 0], [221, 221, 221]);
@@ -191,10 +215,21 @@ pub fn line_plot_image(title: &str, xlabel: &str, ylabel: &str, series: &[Series
             2,
             black,
         );
-        let x = xmax * k as f64 / 5.0;
-        let label = format!("{x:.0}");
+    }
+    // As many decimals as the step has (0.2: one, 0.25: two; 25000: none).
+    let step = xticks[1];
+    let decimals = (0..4)
+        .find(|&d| {
+            let scaled = step * 10f64.powi(d);
+            (scaled - scaled.round()).abs() < 1e-6
+        })
+        .unwrap_or(4) as usize;
+    for &x in &xticks {
+        let label = format!("{x:.decimals$}");
         let lw = Image::text_width(&label, 2);
-        img.text(px(x) as i64 - lw / 2, h - mb + 10, &label, 2, black);
+        // Centred under its tick, but kept inside the image (the last one would overhang).
+        let left = (px(x) as i64 - lw / 2).min(w - lw - 2);
+        img.text(left, h - mb + 10, &label, 2, black);
     }
     img.line(ml as f32, py(0.0), (w - mr) as f32, py(0.0), 1, black);
     img.line(ml as f32, py(0.0), ml as f32, py(ymax), 1, black);
@@ -338,6 +373,35 @@ mod tests {
             hex_colour(PALETTE[0]),
             "the base's last point"
         );
+    }
+
+    #[test]
+    fn x_ticks_are_round_steps_from_zero_reaching_the_data() {
+        assert_eq!(
+            x_ticks(138_624.0),
+            [0.0, 25e3, 50e3, 75e3, 100e3, 125e3, 150e3]
+        );
+        assert_eq!(x_ticks(240_000.0), [0.0, 50e3, 100e3, 150e3, 200e3, 250e3]);
+        assert_eq!(x_ticks(60.0), [0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0]);
+        let unit = x_ticks(1.0);
+        assert_eq!(unit.len(), 6);
+        assert!((unit[1] - 0.2).abs() < 1e-12 && (unit[5] - 1.0).abs() < 1e-12);
+        for xmax in [0.37, 7.0, 13.0, 99.0, 101.0, 4_506_295.0] {
+            let t = x_ticks(xmax);
+            let step = t[1];
+            let mantissa = step / 10f64.powf(step.log10().floor());
+            assert!(
+                [1.0, 2.0, 2.5, 5.0]
+                    .iter()
+                    .any(|m| (m - mantissa).abs() < 1e-9),
+                "{xmax}: step {step}"
+            );
+            assert!(t.len() <= 7 && *t.last().unwrap() >= xmax, "{xmax}: {t:?}");
+            assert!(
+                t[t.len() - 2] < xmax,
+                "{xmax}: no tick past the first one to reach it"
+            );
+        }
     }
 
     #[test]
