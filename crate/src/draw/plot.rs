@@ -78,9 +78,6 @@ pub fn validation_curves_svg(title: &str, runs: &[(String, String)]) -> String {
 /// One named, coloured series of (x, y) points.
 pub type Series<'a> = (&'a str, &'a str, &'a [(f64, f64)]);
 
-/// The axes' ends of a plot of `series`: x to the data's maximum (at least 1), y to the data's
-/// maximum (at least 10) rounded up to a multiple of 5, so the five gridlines fall on whole
-/// numbers and their labels are exact.
 /// Round gridlines for an x axis whose data reach `xmax`: multiples of a step of 1, 2, 2.5 or 5
 /// times a power of ten, the fewest (at most six) that reach `xmax`, from 0. A chart of 138,624
 /// episodes gets 0, 25000, …, 150000 rather than fifths of 138,624.
@@ -101,6 +98,9 @@ fn x_ticks(xmax: f64) -> Vec<f64> {
     (0..=n).map(|k| step * k as f64).collect()
 }
 
+/// The axes' ends of a plot of `series`: x to the data's maximum (at least 1), y to the data's
+/// maximum (at least 10) rounded up to a multiple of 5, so the five gridlines fall on whole
+/// numbers and their labels are exact.
 fn axis_maxima(series: &[Series]) -> (f64, f64) {
     let xmax = series
         .iter()
