@@ -236,7 +236,7 @@ pub fn line_plot_image(title: &str, xlabel: &str, ylabel: &str, series: &[Series
     let xw = Image::text_width(xlabel, 2);
     img.text((w - xw) / 2, h - 24, xlabel, 2, black);
     img.text(8, mt - 24, ylabel, 2, black);
-    for (k, (name, colour, pts)) in series.iter().enumerate() {
+    for (_, colour, pts) in series {
         let c = hex_colour(colour);
         for pair in pts.windows(2) {
             let (a, b) = (pair[0], pair[1]);
@@ -246,11 +246,62 @@ pub fn line_plot_image(title: &str, xlabel: &str, ylabel: &str, series: &[Series
             let (cx, cy) = (px(x) as i64, py(y) as i64);
             img.fill_rect(cx - 3, cy - 3, cx + 4, cy + 4, c);
         }
-        let ly = mt + 10 + 22 * k as i64;
-        img.fill_rect(ml + 12, ly, ml + 40, ly + 4, c);
-        img.text(ml + 48, ly - 5, name, 2, black);
+    }
+    // The legend goes on a white box in the plot's corner that covers the least data.
+    let (bw, bh) = legend_size(series);
+    let (left, right, top, bottom) = (ml + 4, w - mr - bw - 4, mt + 2, py(0.0) as i64 - bh - 4);
+    let corners = [(left, top), (right, top), (right, bottom), (left, bottom)];
+    let drawn: Vec<(f32, f32)> = series
+        .iter()
+        .flat_map(|s| s.2.windows(2).flat_map(|p| segment_samples(p[0], p[1])))
+        .chain(series.iter().flat_map(|s| s.2.iter().copied()))
+        .map(|(x, y)| (px(x), py(y)))
+        .collect();
+    let (lx, ly) = corners[least_covered(&corners, (bw, bh), &drawn)];
+    img.fill_rect(lx, ly, lx + bw, ly + bh, [255, 255, 255]);
+    img.stroke_rect(lx, ly, lx + bw, ly + bh, grey);
+    for (k, (name, colour, _)) in series.iter().enumerate() {
+        let y = ly + 10 + 22 * k as i64;
+        img.fill_rect(lx + 8, y, lx + 36, y + 4, hex_colour(colour));
+        img.text(lx + 44, y - 5, name, 2, black);
     }
     img
+}
+
+/// The raster legend's box (width, height) in pixels: a swatch and a label per series.
+fn legend_size(series: &[Series]) -> (i64, i64) {
+    let label = series
+        .iter()
+        .map(|s| Image::text_width(s.0, 2))
+        .max()
+        .unwrap_or(0);
+    (44 + label + 8, 22 * series.len() as i64 + 4)
+}
+
+/// Points along a drawn segment (in data coordinates), so that a line counts as covering the
+/// places it crosses, not only its ends.
+fn segment_samples(a: (f64, f64), b: (f64, f64)) -> impl Iterator<Item = (f64, f64)> {
+    (1..8).map(move |k| {
+        let t = k as f64 / 8.0;
+        (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t)
+    })
+}
+
+/// Which of the candidate top-left `corners` puts a box of `size` over the fewest of the drawn
+/// pixel positions; the first such corner on a tie.
+fn least_covered(corners: &[(i64, i64)], size: (i64, i64), drawn: &[(f32, f32)]) -> usize {
+    let covered = |&(x, y): &(i64, i64)| {
+        drawn
+            .iter()
+            .filter(|&&(px, py)| {
+                let (px, py) = (px as i64, py as i64);
+                (x - 4..=x + size.0 + 4).contains(&px) && (y - 4..=y + size.1 + 4).contains(&py)
+            })
+            .count()
+    };
+    (0..corners.len())
+        .min_by_key(|&k| (covered(&corners[k]), k))
+        .expect("at least one corner")
 }
 
 /// Validation Success against training minutes for several runs on one raster chart: `runs`
@@ -372,6 +423,56 @@ mod tests {
             ),
             hex_colour(PALETTE[0]),
             "the base's last point"
+        );
+    }
+
+    #[test]
+    fn the_raster_legend_moves_to_the_corner_the_data_leaves_empty() {
+        // Data along the top from the left edge, and across the bottom right: the top right is free.
+        let (w, h, ml, mr, mt, mb) = (900i64, 540i64, 70i64, 24i64, 68i64, 60i64);
+        let high: Vec<(f64, f64)> = (0..=40).map(|k| (k as f64, 100.0)).collect();
+        let low: Vec<(f64, f64)> = (60..=100).map(|k| (k as f64, 0.0)).collect();
+        let series = [
+            ("high", PALETTE[0], &high[..]),
+            ("low", PALETTE[1], &low[..]),
+        ];
+        let img = line_plot_image("t", "x", "y", &series);
+        let (bw, _) = legend_size(&series);
+        let at = |x: i64, y: i64| {
+            let i = (y as usize * img.width + x as usize) * 3;
+            [img.rgb[i], img.rgb[i + 1], img.rgb[i + 2]]
+        };
+        let (right, top) = (w - mr - bw - 4, mt + 2);
+        assert_eq!(
+            at(right + 20, top + 11),
+            hex_colour(PALETTE[0]),
+            "first swatch, top right"
+        );
+        assert_eq!(
+            at(right + 20, top + 33),
+            hex_colour(PALETTE[1]),
+            "second swatch"
+        );
+        assert_eq!(
+            at(right + 2, top + 2),
+            [255, 255, 255],
+            "the legend's white box"
+        );
+        // The top-left corner keeps the data drawn there: no legend box painted over it.
+        let y_top = (h - mb - (h - mt - mb)) as i64;
+        assert_eq!(at(ml + 60, y_top), hex_colour(PALETTE[0]));
+        assert!(ml < right);
+    }
+
+    #[test]
+    fn the_least_covered_corner_counts_only_what_falls_inside_its_box() {
+        let corners = [(0, 0), (100, 0), (100, 100)];
+        let drawn = [(10.0, 10.0), (110.0, 5.0), (112.0, 20.0), (300.0, 300.0)];
+        assert_eq!(least_covered(&corners, (30, 30), &drawn), 2);
+        assert_eq!(
+            least_covered(&corners, (30, 30), &[]),
+            0,
+            "the first corner on a tie"
         );
     }
 
