@@ -55,6 +55,9 @@ enum Command {
     /// Draw training runs' validation Success against the episodes their policies have trained,
     /// an adaptive phase after the episodes of the policy it started from (PNG).
     EpisodesChart(EpisodesChartArgs),
+    /// Print two or more training runs' mean validation Success over stretches of the episodes
+    /// their policies have trained, and each run's difference from the first (Markdown).
+    ValidationGap(ValidationGapArgs),
     /// Draw a scene's top-down map and a strip of egocentric frames (PNG).
     RenderScene(RenderArgs),
     /// Regenerate the committed data (validation and test episodes, scene fingerprints, the
@@ -185,6 +188,19 @@ struct MinutesArgs {
 }
 
 #[derive(clap::Args, Debug)]
+struct ValidationGapArgs {
+    /// A run's training log as LABEL=PATH/log.jsonl (at least two; the first is the one the
+    /// others are compared with). An `--init` run's episodes start after its start policy's, as
+    /// in `episodes-chart`.
+    #[arg(long, value_name = "LABEL=LOG", required = true)]
+    log: Vec<String>,
+    /// The stretches' edges in episodes trained, comma-separated and increasing (for example
+    /// 40000,48000,72000,96000): a validation at x counts in the stretch lo < x ≤ hi.
+    #[arg(long, value_name = "E0,E1,...", required = true, value_delimiter = ',')]
+    edges: Vec<f64>,
+}
+
+#[derive(clap::Args, Debug)]
 struct EpisodesChartArgs {
     /// The PNG to write.
     #[arg(value_name = "PNG")]
@@ -309,6 +325,7 @@ fn main() {
         Command::Tables(a) => tables(a),
         Command::MinutesChart(a) => minutes_chart(a),
         Command::EpisodesChart(a) => episodes_chart(a),
+        Command::ValidationGap(a) => validation_gap(a),
         Command::RenderScene(a) => render_scene(a),
         Command::WriteData(a) => write_data(a),
         Command::Quantise(a) => quantise(a),
@@ -524,6 +541,43 @@ fn episodes_chart(args: EpisodesChartArgs) -> Result<(), String> {
     std::fs::write(&args.out, img.to_png())
         .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
     println!("wrote {}", args.out.display());
+    Ok(())
+}
+
+/// `validation-gap`: the runs' mean validation Success per stretch of episodes, and the
+/// differences from the first run.
+fn validation_gap(args: ValidationGapArgs) -> Result<(), String> {
+    if args.log.len() < 2 {
+        return Err("validation-gap compares runs: give --log at least twice".into());
+    }
+    if args.edges.len() < 2 || args.edges.windows(2).any(|e| !(e[0] < e[1])) {
+        return Err(format!(
+            "--edges wants at least two increasing numbers, not {:?}",
+            args.edges
+        ));
+    }
+    let mut labels = Vec::new();
+    let mut means = Vec::new();
+    for spec in &args.log {
+        let (label, path, text) = labelled_log(spec)?;
+        let start = init_episodes_beside(path)? as f64;
+        let points: Vec<(f64, f64)> = spatial_nav::plot::validation_points(&text)
+            .into_iter()
+            .map(|(x, y)| (x + start, y))
+            .collect();
+        if points.is_empty() {
+            return Err(format!("{path} has no validation lines"));
+        }
+        labels.push(label.to_string());
+        means.push(spatial_nav::plot::validation_means_over(
+            &points,
+            &args.edges,
+        ));
+    }
+    print!(
+        "{}",
+        spatial_nav::results::validation_gap_markdown(&labels, &means, &args.edges)
+    );
     Ok(())
 }
 

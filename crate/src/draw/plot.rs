@@ -333,6 +333,28 @@ pub fn validation_by_episodes_image(title: &str, runs: &[(String, String, f64)])
     line_plot_image(title, "episodes trained", "validation Success (%)", &series)
 }
 
+/// The mean validation Success of `points` (episodes, Success) over each stretch of episodes
+/// between consecutive `edges` (a point at x counts in the stretch lo < x ≤ hi), with the number
+/// of validations averaged; `None` for a stretch without any.
+pub fn validation_means_over(points: &[(f64, f64)], edges: &[f64]) -> Vec<Option<(f64, usize)>> {
+    edges
+        .windows(2)
+        .map(|e| {
+            let inside: Vec<f64> = points
+                .iter()
+                .filter(|p| e[0] < p.0 && p.0 <= e[1])
+                .map(|p| p.1)
+                .collect();
+            (!inside.is_empty()).then(|| {
+                (
+                    inside.iter().sum::<f64>() / inside.len() as f64,
+                    inside.len(),
+                )
+            })
+        })
+        .collect()
+}
+
 fn xml(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -462,6 +484,17 @@ mod tests {
         let y_top = (h - mb - (h - mt - mb)) as i64;
         assert_eq!(at(ml + 60, y_top), hex_colour(PALETTE[0]));
         assert!(ml < right);
+    }
+
+    #[test]
+    fn stretch_means_take_each_validation_once_by_its_upper_edge() {
+        let pts = [(10.0, 20.0), (20.0, 30.0), (25.0, 50.0), (40.0, 70.0)];
+        let means = validation_means_over(&pts, &[0.0, 20.0, 30.0, 35.0, 40.0]);
+        assert_eq!(
+            means,
+            [Some((25.0, 2)), Some((50.0, 1)), None, Some((70.0, 1))]
+        );
+        assert!(validation_means_over(&pts, &[0.0]).is_empty());
     }
 
     #[test]

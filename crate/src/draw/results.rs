@@ -475,9 +475,62 @@ fn orderings_markdown(measured: &BTreeMap<&str, Measured>) -> String {
     out + "\n"
 }
 
+/// `eval validation-gap`'s Markdown table: a row per stretch of episodes between `edges`, each
+/// run's mean validation Success there with the number of validations it averages (`means`, from
+/// [`crate::plot::validation_means_over`]), then each later run minus the first.
+pub fn validation_gap_markdown(
+    labels: &[String],
+    means: &[Vec<Option<(f64, usize)>>],
+    edges: &[f64],
+) -> String {
+    let mut out = String::from("| episodes |");
+    for l in labels {
+        out += &format!(" {l} |");
+    }
+    for l in &labels[1..] {
+        out += &format!(" {l} − {} |", labels[0]);
+    }
+    out += "\n|---|";
+    out += &"---:|".repeat(2 * labels.len() - 1);
+    out += "\n";
+    for (k, e) in edges.windows(2).enumerate() {
+        out += &format!("| {}–{} |", e[0], e[1]);
+        for m in means {
+            out += &match m[k] {
+                Some((v, n)) => format!(" {v:.1} ({n}) |"),
+                None => " – |".to_string(),
+            };
+        }
+        for m in &means[1..] {
+            out += &match (m[k], means[0][k]) {
+                (Some((v, _)), Some((first, _))) => format!(" {:+.1} |", v - first),
+                _ => " – |".to_string(),
+            };
+        }
+        out += "\n";
+    }
+    out
+}
+
 #[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_gap_table_gives_each_stretch_its_means_and_the_difference_from_the_first_run() {
+        let labels = ["ours".to_string(), "baseline".to_string()];
+        let means = [
+            vec![Some((42.625, 4)), Some((47.3, 12))],
+            vec![Some((25.6, 4)), None],
+        ];
+        let table = validation_gap_markdown(&labels, &means, &[40000.0, 48000.0, 72000.0]);
+        let lines: Vec<&str> = table.lines().collect();
+        assert_eq!(lines[0], "| episodes | ours | baseline | baseline − ours |");
+        assert_eq!(lines[1], "|---|---:|---:|---:|");
+        assert_eq!(lines[2], "| 40000–48000 | 42.6 (4) | 25.6 (4) | -17.0 |");
+        assert_eq!(lines[3], "| 48000–72000 | 47.3 (12) | – | – |");
+        assert_eq!(lines.len(), 4);
+    }
 
     fn report(success: f64) -> Report {
         let s = Summary {
