@@ -550,7 +550,12 @@ fn validation_gap(args: ValidationGapArgs) -> Result<(), String> {
     if args.log.len() < 2 {
         return Err("validation-gap compares runs: give --log at least twice".into());
     }
-    if args.edges.len() < 2 || args.edges.windows(2).any(|e| !(e[0] < e[1])) {
+    if args.edges.len() < 2
+        || args
+            .edges
+            .windows(2)
+            .any(|e| e[0].partial_cmp(&e[1]) != Some(std::cmp::Ordering::Less))
+    {
         return Err(format!(
             "--edges wants at least two increasing numbers, not {:?}",
             args.edges
