@@ -13,9 +13,10 @@
 #
 # The budget: 48,000 episodes per run, the curriculum on L over the first 40,000, validation
 # every 6,000 (8 checks), a cap of 90 minutes per call (concat, 2.4x slower than ours with 3x
-# its LSTM input, needs two or three calls). That is the schedule of the shipped agents
-# (train's defaults: curriculum over half of 80,000, stopped by its 70-minute cap at ~49k, last
-# validated at 48k), so their runs are this grid's seed 1. A smaller budget does not learn: at
+# its LSTM input, needs two or three calls). It is the schedule train's defaults gave the first
+# shipped agents (curriculum over half of 80,000, stopped by the 70-minute cap at ~49k, last
+# validated at 48k); today's shipped agents are this grid's runs (docs/results/reproduce-v4,
+# where VAL_EVERY=167 validated every 2,004 episodes). A smaller budget does not learn: at
 # 12,000 episodes (curriculum over 6,000) ours collapsed to an early Done in both seeds
 # (best validation 5.5; logs docs/results/runs/ours-12k-s*-collapsed.jsonl).
 #

@@ -35,7 +35,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 #[derive(Parser, Debug)]
-#[command(about = "Measure render, environment and BFS speed on one thread")]
+#[command(
+    about = "Measure render, environment and BFS speed on one thread, then the learning figures (update, training, policy step) on each of --backends"
+)]
 struct Args {
     /// Write the figures as JSON to this path.
     #[arg(long, value_name = "PATH")]

@@ -227,7 +227,8 @@ struct RenderArgs {
 
 #[derive(clap::Args, Debug)]
 struct WriteDataArgs {
-    /// The folder to write episodes_val.json, episodes_test.json and scene_fingerprints.json to.
+    /// The folder to write the committed data to: episodes_val.json, episodes_test.json,
+    /// episodes_zeroshot.json, scene_fingerprints.json and scene_prior_graph.json.
     #[arg(value_name = "DIR")]
     dir: PathBuf,
 }
@@ -924,7 +925,8 @@ fn render_scene(args: RenderArgs) -> Result<(), String> {
     Ok(())
 }
 
-/// `write-data`: the committed episode sets and scene fingerprints, regenerated.
+/// `write-data`: the committed data regenerated: scene fingerprints, the Scene Prior graph, and the
+/// validation, test and zero-shot episode sets.
 fn write_data(args: WriteDataArgs) -> Result<(), String> {
     let dir = &args.dir;
     let all: Vec<SceneId> = [Split::Train, Split::Val, Split::Test]

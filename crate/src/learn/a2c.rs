@@ -559,7 +559,7 @@ mod tests {
     use crate::scene::SceneId;
     use crate::tape::TapedGradient;
 
-    /// The same seed gives the same parameters, bit for bit: three rounds of the default rule
+    /// The same seed gives the same parameters, bit for bit: three rounds of the rounds rule
     /// from one start, twice.
     #[test]
     fn rounds_are_deterministic_bit_for_bit() {

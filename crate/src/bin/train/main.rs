@@ -117,7 +117,8 @@ struct Args {
     /// Validate every this many updates.
     #[arg(long, default_value_t = 500)]
     val_every: u64,
-    /// Validation episodes per check (the first N of the fixed validation set, spread over rooms).
+    /// Validation episodes per check: N of the fixed validation set, every k-th, so that every
+    /// room type and scene is in it.
     #[arg(long, default_value_t = 200)]
     val_episodes: usize,
     /// Use this GloVe text file (word v1 v2 ...) instead of the shipped MiniLM vectors.
