@@ -115,8 +115,10 @@ mod layers {
         "probe",
         "rollout",
         "tape",
+        "quantise",
         "a2c",
         "amsgrad",
+        "backend",
         "checkpoint",
         "meta",
     ];
@@ -224,6 +226,44 @@ mod layers {
     fn learn_imports_neither_the_page_nor_the_drawings() {
         let found = violations("learn", &[PAGE, DRAW], &[]);
         assert!(found.is_empty(), "{}", found.join("\n"));
+    }
+
+    #[test]
+    fn no_library_module_imports_the_binaries_helpers() {
+        let found: Vec<String> = ["sim", "learn", "draw", "page"]
+            .into_iter()
+            .flat_map(|layer| violations(layer, &[&["cli"]], &[]))
+            .collect();
+        assert!(found.is_empty(), "{}", found.join("\n"));
+    }
+
+    /// The module names of a layer's folder: its files' stems and its subfolders, less `mod`.
+    fn modules_in(layer: &str) -> Vec<String> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("src")
+            .join(layer);
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_dir() || p.extension().is_some_and(|e| e == "rs"))
+            .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+            .filter(|n| n != "mod")
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn the_checked_lists_name_every_module_of_their_layers() {
+        for (layer, list) in [("learn", LEARN), ("page", PAGE), ("draw", DRAW)] {
+            let mut listed: Vec<String> = list
+                .iter()
+                .filter(|m| **m != layer)
+                .map(|m| m.to_string())
+                .collect();
+            listed.sort();
+            assert_eq!(listed, modules_in(layer), "the {layer} list");
+        }
     }
 
     #[test]

@@ -451,7 +451,7 @@ mod tests {
     #[test]
     fn the_raster_legend_moves_to_the_corner_the_data_leaves_empty() {
         // Data along the top from the left edge, and across the bottom right: the top right is free.
-        let (w, h, ml, mr, mt, mb) = (900i64, 540i64, 70i64, 24i64, 68i64, 60i64);
+        let (w, ml, mr, mt) = (900i64, 70i64, 24i64, 68i64);
         let high: Vec<(f64, f64)> = (0..=40).map(|k| (k as f64, 100.0)).collect();
         let low: Vec<(f64, f64)> = (60..=100).map(|k| (k as f64, 0.0)).collect();
         let series = [
@@ -481,9 +481,9 @@ mod tests {
             "the legend's white box"
         );
         // The top-left corner keeps the data drawn there: no legend box painted over it.
-        let y_top = (h - mb - (h - mt - mb)) as i64;
+        // y = 100 is the axis's top (its maximum), at the top margin.
+        let y_top = mt;
         assert_eq!(at(ml + 60, y_top), hex_colour(PALETTE[0]));
-        assert!(ml < right);
     }
 
     #[test]

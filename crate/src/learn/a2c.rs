@@ -889,11 +889,13 @@ mod tests {
         for _ in 0..10_000 {
             counts[sample_action(&probs, &mut rng)] += 1;
         }
+        for (k, p) in probs.iter().enumerate() {
+            assert!(
+                (counts[k] as f64 / 10_000.0 - *p as f64).abs() < 0.02,
+                "action {k}: {counts:?}"
+            );
+        }
         assert_eq!(counts[1] + counts[4] + counts[5], 0);
-        assert!(
-            (counts[2] as f64 / 10_000.0 - 0.6).abs() < 0.02,
-            "{counts:?}"
-        );
     }
 
     /// A short A2C run on a few episodes of a training scene learns them: it beats the Random

@@ -381,6 +381,7 @@ mod tests {
             "depth changed"
         );
         let f = scaled.features_of(&frames, n, &device);
+        let mut unit = 0;
         for c in 0..FEATURE_DIM {
             let sq: f64 = f
                 .chunks(FEATURE_DIM)
@@ -391,6 +392,14 @@ mod tests {
                 rms == 0.0 || (rms - 1.0).abs() < 1e-3,
                 "channel {c}: RMS {rms}"
             );
+            unit += usize::from(rms > 0.0);
         }
+        // Only a channel that is zero on every frame may stay at 0. On random frames an untrained
+        // encoder's ReLU leaves about half of them dead (32 of 64 in one run; its initialisation
+        // is not seeded), never nearly all.
+        assert!(
+            unit >= FEATURE_DIM / 8,
+            "{unit} of {FEATURE_DIM} channels at unit RMS"
+        );
     }
 }

@@ -106,6 +106,9 @@ mod tests {
         let report = probe_encoder(&Encoder::new(&device), &[&world], 40, &device);
         assert_eq!(report.frames, world.state_count().div_ceil(40));
         let targets: Vec<&str> = id.room.targets().iter().map(|c| c.name()).collect();
+        assert!(!report.per_target.is_empty(), "no target was scored");
+        let mean = report.per_target.values().sum::<f64>() / report.per_target.len() as f64;
+        assert!((report.target_visibility_auc - mean).abs() < 1e-12);
         for (name, auc) in &report.per_target {
             assert!(
                 targets.contains(&name.as_str()),

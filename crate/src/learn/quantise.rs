@@ -305,7 +305,10 @@ mod tests {
         let err = dequantise_int8(&lone).unwrap_err();
         assert!(err.contains("has no scales"), "{err}");
         // Scales that do not fit the matrix, and a scale that is not a number.
-        for scales in [vec![1.0f32; 3], vec![1.0, f32::NAN]] {
+        for (scales, reason) in [
+            (vec![1.0f32; 3], "does not fit"),
+            (vec![1.0, f32::NAN], "scale NaN"),
+        ] {
             let t = vec![
                 Tensor::new(
                     "w".into(),
@@ -323,10 +326,7 @@ mod tests {
                 ),
             ];
             let err = dequantise_int8(&write(t, &Default::default()).unwrap()).unwrap_err();
-            assert!(
-                err.contains("does not fit") || err.contains("scale NaN"),
-                "{err}"
-            );
+            assert!(err.contains(reason), "expected '{reason}' in: {err}");
         }
         assert!(dequantise_int8(b"not a pack").is_err());
         assert!(quantise_int8(b"not a pack").is_err());

@@ -261,19 +261,26 @@ mod tests {
 
     #[test]
     fn evaluation_caps_are_100_and_200() {
-        let (w, ep) = first_episode();
-        let env = Env::new(
-            w,
-            EnvConfig {
-                frame_size: 0,
-                training: false,
-            },
-        );
-        let expected = if ep.scene.room == crate::catalog::RoomType::LivingRoom {
-            200
-        } else {
-            100
-        };
-        assert_eq!(env.cap(), expected);
+        use crate::catalog::RoomType;
+        for (room, cap) in [
+            (RoomType::Kitchen, 100),
+            (RoomType::LivingRoom, 200),
+            (RoomType::Bedroom, 100),
+            (RoomType::Bathroom, 100),
+        ] {
+            let w = crate::testutil::worlds(Split::Test)
+                .iter()
+                .find(|w| w.scene.id.room == room)
+                .expect("a test scene of every room type")
+                .clone();
+            let env = Env::new(
+                w,
+                EnvConfig {
+                    frame_size: 0,
+                    training: false,
+                },
+            );
+            assert_eq!(env.cap(), cap, "{room:?}");
+        }
     }
 }

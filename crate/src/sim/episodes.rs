@@ -673,10 +673,9 @@ mod tests {
         }
         // A target from another room type.
         let other = good.replacen("\"target\":\"Toaster\"", "\"target\":\"Pillow\"", 1);
-        if other != good {
-            assert!(EpisodeSet::from_json(&other)
-                .unwrap_err()
-                .contains("not a target in"));
-        }
+        assert_ne!(other, good, "the set has a Toaster episode to change");
+        assert!(EpisodeSet::from_json(&other)
+            .unwrap_err()
+            .contains("not a target in"));
     }
 }
