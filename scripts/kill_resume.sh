@@ -25,11 +25,15 @@ args=(--stage policy --scenes-per-room 1 --episodes 240 --val-every 3 --val-epis
 
 resume=("$bin" "${args[@]}" --out "$root/killed-weights" --run-dir "$root/killed" --resume)
 killed() { "${resume[@]}" >>"$root/killed.log" 2>&1; }
-stops=0
+stops=0 sigkills=0
 # Aborts inside a save: after its files, and between its two renames (the second save: the
 # first has no old folder to move aside).
 for point in checkpoint-files checkpoint-swap; do
-  if SPATIAL_NAV_ABORT_AT=$point killed; then fail "the run did not stop at $point"; fi
+  rc=0
+  SPATIAL_NAV_ABORT_AT=$point killed || rc=$?
+  # abort(): SIGABRT, status 134, after the line naming the point.
+  [ "$rc" = 134 ] || fail "the run did not abort at $point (exit status $rc)"
+  grep -q "aborting at $point" "$root/killed.log" || fail "no abort at $point in the log"
   stops=$((stops + 1))
 done
 [ -d "$root/killed/checkpoint.old" ] || fail "the abort between the renames left no checkpoint.old"
@@ -59,8 +63,15 @@ for _ in $(seq "$kills"); do
     sleep 0.05
   done
   sleep "$(awk -v r="$RANDOM" 'BEGIN { printf "%.2f", 0.3 * r / 32767 }')"
-  if kill -9 "$pid" 2>/dev/null; then stops=$((stops + 1)); fi
-  wait "$pid" 2>/dev/null || true
+  kill -9 "$pid" 2>/dev/null || true
+  # Counted by the trainer's exit status: a kill sent after it had finished does not count.
+  rc=0
+  wait "$pid" 2>/dev/null || rc=$?
+  if [ "$rc" = 137 ]; then
+    stops=$((stops + 1)) sigkills=$((sigkills + 1))
+  elif [ "$rc" != 0 ]; then
+    fail "a resumed run failed with exit status $rc: $(tail -3 "$root/killed.log")"
+  fi
 done
 killed || fail "the last resume failed: $(tail -3 "$root/killed.log")"
 
@@ -87,4 +98,6 @@ node -e '
   });
 ' "$root/ref/log.jsonl" "$root/killed/log.jsonl" || fail "the resumed log differs from the uninterrupted one"
 resumes=$(grep -c "resuming at update" "$root/killed.log" || true)
-echo "kill_resume: $stops stops (2 aborts inside saves, the rest SIGKILLs during training), $resumes resumes from a checkpoint, one carry (scripts/carry.sh); weights, optimiser state and log equal the uninterrupted run's"
+# Every run after the second abort starts from a checkpoint: one per SIGKILL, and the last.
+[ "$resumes" -ge $((sigkills + 1)) ] || fail "$resumes resumes from a checkpoint for $sigkills SIGKILLs"
+echo "kill_resume: $stops stops (2 aborts inside saves, $sigkills SIGKILLs during training), $resumes resumes from a checkpoint, one carry (scripts/carry.sh); weights, optimiser state and log equal the uninterrupted run's"

@@ -19,6 +19,25 @@ step() {
 # before the last of an `a && b` list, or a failing `! cmd`, would not stop it: every check is one
 # command per line, or ends in `|| fail`.
 fail() { echo "FAIL: $*" >&2; exit 1; }
+# A refusal: the command fails with an error naming the problem ($1), and not by a Rust panic
+# (exit status 101, "panicked at"), whose message could hold the same words.
+expect_error() {
+  local want=$1 rc=0 out; shift
+  out=$("$@" 2>&1) || rc=$?
+  [ "$rc" != 0 ] || fail "accepted: $*"
+  [ "$rc" != 101 ] || fail "panicked instead of refusing: $*: $out"
+  if grep -q "panicked at" <<<"$out"; then fail "panicked instead of refusing: $*: $out"; fi
+  grep -q "$want" <<<"$out" || fail "expected '$want' in: $out"
+}
+# A PNG file: the signature's "PNG" after its first byte.
+expect_png() { [ "$(head -c 4 "$1" | tail -c 3)" = PNG ] || fail "$1 is not a PNG"; }
+# A cargo or wasm-pack test log whose passing tests number at least $2 (a filter matching
+# nothing, or a cfg that empties a suite, passes with 0 tests).
+expect_tests_passed() {
+  local ran
+  ran=$(grep -o 'test result: ok\. [0-9]* passed' "$1" | grep -o '[0-9]* passed' | awk '{s += $1} END {print s + 0}')
+  [ "$ran" -ge "$2" ] || fail "$1: $ran tests passed, expected at least $2"
+}
 # Jobs started in the background (the browser's install, the wasm test under Node) end with the
 # script, with their children (the test runner's node would outlive it).
 stop_background() {
@@ -96,13 +115,10 @@ cargo run --release --quiet --bin eval -- --agent random --split test --json tar
 cargo run --release --quiet --bin eval -- --agent oracle --split val --sample 40 --seed 3 --trace target/trace.jsonl >/dev/null
 [ "$(wc -l < target/trace.jsonl)" -eq 40 ] || fail "the trace has $(wc -l < target/trace.jsonl) lines, not 40"
 cargo run --release --quiet --bin eval -- --render-scene kitchen:26 --out target/kitchen26.png >/dev/null
-[ -s target/kitchen26.png ] || fail "no scene picture target/kitchen26.png"
+expect_png target/kitchen26.png
 # A malformed episode file is refused with a message, not a panic.
 echo '{"format":"spatial-nav-episodes"}' > target/bad_episodes.json
-if out=$(cargo run --release --quiet --bin eval -- --episodes target/bad_episodes.json 2>&1); then
-  echo "eval accepted a malformed episode file" >&2; exit 1
-fi
-echo "$out" | grep -q "malformed episode file" || { echo "unexpected error text: $out" >&2; exit 1; }
+expect_error "malformed episode file" cargo run --release --quiet --bin eval -- --episodes target/bad_episodes.json
 
 step "training and model evaluation end to end (tiny budget)"
 smoke=target/smoke
@@ -120,7 +136,7 @@ train() { cargo run --release --quiet --bin train -- --stage policy --scenes-per
 mkdir -p "$smoke/run"
 echo '{"stale": "line of a dead run"}' > "$smoke/run/log.jsonl"
 train --episodes 24
-[ -s "$smoke/run/curve.svg" ] || fail "the smoke run drew no curve"
+grep -q "<polyline" "$smoke/run/curve.svg" || fail "the smoke run drew no curve"
 [ -s "$smoke/weights/ours.bpk" ] || fail "the smoke run exported no weights"
 [ -s "$smoke/run/checkpoint/optimizer.state" ] || fail "the smoke run saved no optimizer state in its checkpoint"
 grep -q '"policies":\["ours"\]' "$smoke/weights/index.json" || fail "the export did not list ours in $smoke/weights/index.json"
@@ -198,14 +214,12 @@ cargo run --release --quiet --bin eval -- tables "$tables" > "$tables/tables-sub
 cmp -s "$tables/tables.md" "$tables/tables-subcommand.md" || fail "eval tables DIR and eval --tables DIR differ"
 # The minutes chart of the update-rule comparison, from the smoke run's log.
 cargo run --release --quiet --bin eval -- --minutes-chart "$tables/minutes.png" --log "ours=$smoke/run/log.jsonl" >/dev/null
-[ -s "$tables/minutes.png" ] || fail "no minutes chart"
+expect_png "$tables/minutes.png"
 # The episodes chart of the budget comparison: the adaptive smoke run drawn after its --init policy.
 cargo run --release --quiet --bin eval -- episodes-chart "$tables/episodes.png" --log "ours=$smoke/run/log.jsonl" \
   --log "adaptive=$smoke/adaptive/log.jsonl" >/dev/null
-[ -s "$tables/episodes.png" ] || fail "no episodes chart"
+expect_png "$tables/episodes.png"
 # Wrong model, corrupt and truncated weights are refused with a message naming the problem.
-expect_error() { local want=$1; shift; if out=$("$@" 2>&1); then echo "accepted: $*" >&2; exit 1; fi
-  echo "$out" | grep -q "$want" || { echo "expected '$want' in: $out" >&2; exit 1; }; }
 expect_error "weights are for model 'ours', not 'baseline'" \
   cargo run --release --quiet --bin eval -- --agent model --model baseline --weights "$smoke/weights/ours.json" --sample 4
 head -c 1000 "$smoke/weights/ours.bpk" > "$smoke/weights/cut.bpk"
@@ -294,7 +308,8 @@ CHROMIUM="$(command -v chromium)" node tests/browser.mjs target/browser dist
 
 step "wgpu backend on Mesa's lavapipe: parity with flex, and a 24-episode training"
 # The tests that need an adapter are #[ignore]d in a plain `cargo test`; here lavapipe is one.
-cargo test --release --lib -- --ignored wgpu
+cargo test --release --lib -- --ignored wgpu 2>&1 | tee target/wgpu_tests.log
+expect_tests_passed target/wgpu_tests.log 2
 wgpu_out="$smoke/wgpu-weights"
 mkdir -p "$wgpu_out"
 cp web/weights/encoder.json web/weights/encoder.bpk "$wgpu_out/"
@@ -316,6 +331,7 @@ step "page API under Node (started before cargo test): waiting for it to finish"
 node_ok=0; wait "$node_test" || node_ok=$?
 cat target/node_test.log
 [ "$node_ok" = 0 ] || { echo "the wasm test under Node failed" >&2; exit 1; }
+expect_tests_passed target/node_test.log 5
 
 step "all tests passed"
 printf '%s\n' "wall time per step:" "${timings[@]}" "$(printf '%6ds  total' "$SECONDS")"
