@@ -142,16 +142,20 @@ fn fuzz_weights_manifest() {
 
 #[test]
 fn fuzz_policy_record() {
-    // The shipped policies' heads (header, metadata and the first tensors): a whole 30 MB
-    // policy per input would hold the rate to a few hundred per second. Whole files load in
-    // the unit tests and in every evaluation.
-    let mut seeds = Vec::new();
+    // Whole records of a small adaptive ours (d_v 2: W_ih 98 × 2048), which load, and the
+    // shipped policies' heads (header, metadata and the first tensors), which do not: a whole
+    // 30 MB policy per input would hold the rate to a few hundred per second. Whole shipped
+    // files load in the unit tests and in every evaluation.
+    let mut config = adaptive_policy().config.clone();
+    config.feature_dim = 2;
+    let template = Policy::new(config, 3, &device());
+    let small = module_bytes(template.clone());
+    let mut seeds = vec![(small.clone(), burnpack_head(&small))];
     for name in ["ours-adaptive", "ours", "baseline"] {
         let (_, b) = shipped(name);
         let head = burnpack_head(&b);
         seeds.push((b[..(head + 4096).min(b.len())].to_vec(), head));
     }
-    let template = adaptive_policy();
     let corpus = Corpus { seeds };
     fuzz_bytes("policy-record", corpus, |b| match read_record(b) {
         Ok(record) => template.clone().try_load_record(record).is_ok(),

@@ -446,6 +446,12 @@ pub(crate) fn drive<S: Strategy>(
 /// [`drive`] over a corpus of byte seeds.
 pub(crate) fn fuzz_bytes(name: &str, corpus: Corpus, check: impl Fn(&[u8]) -> bool) {
     assert!(!corpus.seeds.is_empty(), "{name}: an empty corpus");
+    // Edits of inputs that load reach the checks past parsing; a corpus of which nothing loads
+    // would test refusals only.
+    assert!(
+        corpus.seeds.iter().any(|(seed, _)| check(seed)),
+        "{name}: no seed of the corpus is accepted unedited"
+    );
     let n = corpus.seeds.len();
     drive(
         name,
