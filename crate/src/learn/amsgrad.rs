@@ -809,21 +809,22 @@ mod tests {
             b = second.step(1e-2, b, g);
         }
         assert_eq!(params(&a), params(&b), "resumed bit for bit");
-        let refuse = |bytes: &[u8], module: &Linear, what: &str| {
-            let err = Amsgrad::savn().from_bytes(bytes, module).expect_err(what);
-            assert!(!err.is_empty());
+        // Each refusal names its own reason.
+        let refuse = |bytes: &[u8], module: &Linear, reason: &str| {
+            let err = Amsgrad::savn().from_bytes(bytes, module).expect_err(reason);
+            assert!(err.contains(reason), "expected '{reason}' in: {err}");
         };
         refuse(&bytes[..bytes.len() - 3], &b, "truncated");
         refuse(b"not a state", &b, "bad header");
         refuse(
             &bytes,
             &LinearConfig::new(4, D_OUT).init(&d),
-            "another shape",
+            "values, the policy's",
         );
         // A length field claiming 10^12 values is refused before anything is allocated.
         let mut huge = bytes.clone();
         let len_at = MAGIC.len() + 8 + 1 + 8;
         huge[len_at..len_at + 8].copy_from_slice(&1_000_000_000_000u64.to_le_bytes());
-        refuse(&huge, &b, "huge length");
+        refuse(&huge, &b, "has 1000000000000 values");
     }
 }

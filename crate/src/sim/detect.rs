@@ -368,6 +368,7 @@ pub struct DetectionCache {
     seed: u64,
     frame: Frame,
     by_pose: HashMap<(SceneId, Pose), Vec<Detection>>,
+    renders: usize,
 }
 
 impl DetectionCache {
@@ -378,15 +379,23 @@ impl DetectionCache {
             seed,
             frame: Frame::new(OBS_SIZE),
             by_pose: HashMap::new(),
+            renders: 0,
         })
     }
 
     /// The detections of `pose` in `scene`.
     pub fn get(&mut self, scene: &Scene, pose: Pose) -> &[Detection] {
         let (noise, seed, frame) = (&self.noise, self.seed, &mut self.frame);
-        self.by_pose
-            .entry((scene.id, pose))
-            .or_insert_with(|| pose_detections(scene, pose, noise, seed, frame))
+        let renders = &mut self.renders;
+        self.by_pose.entry((scene.id, pose)).or_insert_with(|| {
+            *renders += 1;
+            pose_detections(scene, pose, noise, seed, frame)
+        })
+    }
+
+    /// Views rendered so far: one per pose first asked for.
+    pub fn renders(&self) -> usize {
+        self.renders
     }
 
     /// Poses cached so far.
@@ -547,10 +556,15 @@ mod tests {
             .map(|&p| cache.get(&world.scene, p).to_vec())
             .collect();
         assert_eq!(cache.len(), poses.len());
+        assert_eq!(cache.renders(), poses.len());
         for (p, d) in poses.iter().zip(&first) {
             assert_eq!(cache.get(&world.scene, *p), d.as_slice());
         }
-        assert_eq!(cache.len(), poses.len());
+        assert_eq!(
+            cache.renders(),
+            poses.len(),
+            "the second pass rendered again"
+        );
     }
 
     /// A policy's detector names parse back to themselves, a bad name is refused by name, and
