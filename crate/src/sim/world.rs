@@ -486,17 +486,19 @@ mod tests {
             .iter()
             .flat_map(|&s| worlds(s).iter())
             .collect();
-        let near = |w: &World, a: ObjectClass, b: ObjectClass, m: f32| {
-            w.scene.instances_of(a).all(|ia| {
-                w.scene.instances_of(b).any(|ib| {
-                    let r = ib.footprint;
-                    let f = ia.footprint;
-                    // Distance between the two rectangles.
-                    let dx = (r.x0 - f.x1).max(f.x0 - r.x1).max(0.0);
-                    let dz = (r.z0 - f.z1).max(f.z0 - r.z1).max(0.0);
-                    (dx * dx + dz * dz).sqrt() <= m
-                })
+        // Whether the instance `ia` stands within `m` metres of some instance of class `b`.
+        let near_one = |w: &World, ia: &crate::scene::Instance, b: ObjectClass, m: f32| {
+            w.scene.instances_of(b).any(|ib| {
+                let r = ib.footprint;
+                let f = ia.footprint;
+                // Distance between the two rectangles.
+                let dx = (r.x0 - f.x1).max(f.x0 - r.x1).max(0.0);
+                let dz = (r.z0 - f.z1).max(f.z0 - r.z1).max(0.0);
+                (dx * dx + dz * dz).sqrt() <= m
             })
+        };
+        let near = |w: &World, a: ObjectClass, b: ObjectClass, m: f32| {
+            w.scene.instances_of(a).all(|ia| near_one(w, ia, b, m))
         };
         for w in all {
             let has = |c: ObjectClass| w.scene.instances_of(c).next().is_some();
@@ -551,9 +553,7 @@ mod tests {
                     assert!(
                         w.scene
                             .instances_of(SoapBottle)
-                            .all(|s| near(w, SoapBottle, Sink, 0.6)
-                                || near(w, SoapBottle, Bathtub, 0.0)
-                                || s.id == 0),
+                            .all(|s| near_one(w, s, Sink, 0.6) || near_one(w, s, Bathtub, 0.0)),
                         "{}: soap not by sink or tub",
                         w.scene.id
                     );
