@@ -120,7 +120,7 @@ try {
       if (v.maps[k].length !== 49 || Math.abs(s - 1) > 1e-3) fail(`${k} has ${v.maps[k].length} cells summing to ${s}`);
     }
   }
-  check(true, 'p, p_g, p_a and p_m each have 49 cells summing to 1');
+  check(maps.length > 0, `p, p_g, p_a and p_m each have 49 cells summing to 1 (${maps.length} steps checked)`);
   check(await canvasColours(page, '#panel-a .view') > 50, 'the view with its attention overlay is drawn');
   check(await canvasColours(page, '#map') > 5, 'the top-down map is drawn');
   check(await canvasColours(page, '#panel-a .beta') > 2, 'the β chart is drawn');
@@ -258,6 +258,8 @@ try {
   check(report.episodes === 25 && report.agent === 'ours', `the evaluator finished 25 episodes (Success ${report.overall.success})`);
   // Its workers' shares, joined, give the report one evaluation of the whole set gives.
   const workers = Number(await page.getAttribute('#eval-table', 'data-workers'));
+  const cores = await page.evaluate(() => navigator.hardwareConcurrency);
+  check(workers >= Math.min(2, cores), `the evaluator ran ${workers} workers on ${cores} cores (shares to join)`);
   const whole = await page.evaluate(() => window.spatialNav.nav.evaluate('ours', 'test', 25, () => {}));
   check(JSON.stringify(JSON.parse(whole)) === JSON.stringify(report),
     `the ${workers} evaluator workers' shares join into the single-pass report`);
