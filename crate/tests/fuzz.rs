@@ -652,6 +652,11 @@ fn claims_of_a_trillion_elements_are_refused_before_anything_is_allocated() {
         Ok(Ok(_)) => panic!("a record claiming 10^12 elements loaded"),
     };
     println!("10^12-element burnpack: refused ({refused}); heap +{growth} bytes");
+    // Refused for the claim itself, not for some other damage the patch did.
+    assert!(
+        refused.contains("[1000000, 1000000") && refused.contains("need"),
+        "refused for another reason: {refused}"
+    );
     assert!(
         growth < 4 * bytes.len() + (1 << 16),
         "the heap grew by {growth} bytes"
@@ -671,6 +676,10 @@ fn claims_of_a_trillion_elements_are_refused_before_anything_is_allocated() {
             heap_growth(|| Amsgrad::savn().from_bytes(&forged, &module).map(|_| ()));
         let refused = result.expect_err("a state claiming 10^12 values loaded");
         println!("10^12-value optimiser state: refused ({refused}); heap +{growth} bytes");
+        assert!(
+            refused.contains("has 1000000000000"),
+            "refused for another reason: {refused}"
+        );
         assert!(growth < 1 << 16, "the heap grew by {growth} bytes");
     }
 }
