@@ -213,10 +213,11 @@ pub(crate) mod tests {
         assert!(moved < 1e-6, "the updated parameters differ by {moved}");
     }
 
-    /// wgpu's largest difference from flex, relative to the largest value compared (measured
-    /// 2026-12-21 on Mesa's lavapipe: step outputs 7.0e-7, loss 2.3e-7, per-episode gradients
-    /// 1.7e-6; the updated parameters 3.0e-8 apart).
-    const WGPU_TOLERANCE: f32 = 1e-3;
+    /// wgpu's largest difference from flex, relative to the largest value compared: about ten
+    /// times the largest measured (2026-12-21 and again 2026-12-25 on Mesa's lavapipe: step
+    /// outputs 7.0e-7, loss 2.3e-7, per-episode gradients 1.7e-6; the updated parameters 3.0e-8
+    /// apart), so a change that moves wgpu's arithmetic off flex's fails it.
+    const WGPU_TOLERANCE: f32 = 2e-5;
 
     #[test]
     fn unknown_backends_are_refused_by_name() {

@@ -791,6 +791,8 @@ mod tests {
     }
 
     /// The meta-gradient's largest difference between wgpu and flex, relative to its largest
-    /// component, per parameter (measured 2026-12-21 on Mesa's lavapipe: 2.3e-5).
-    const META_WGPU_TOLERANCE: f32 = 1e-3;
+    /// component, per parameter: about ten times the measured 2.3e-5 (2026-12-21 and again
+    /// 2026-12-25 on Mesa's lavapipe; the finite differences of the second-order terms amplify
+    /// the backends' rounding).
+    const META_WGPU_TOLERANCE: f32 = 3e-4;
 }
