@@ -541,8 +541,10 @@ mod tests {
             .contains("episode 3: L is"));
     }
 
+    /// (That training draws only training scenes is `train`'s choice of worlds, `SceneId::all_in`
+    /// of the training split: `scene::tests::splits_are_20_5_5`.)
     #[test]
-    fn training_sampler_covers_rooms_and_only_training_scenes() {
+    fn training_sampler_draws_consistent_episodes_in_every_room_it_holds() {
         let worlds: Vec<std::sync::Arc<World>> = [(RoomType::Kitchen, 1), (RoomType::Bathroom, 2)]
             .iter()
             .map(|&(room, index)| std::sync::Arc::new(World::generate(SceneId { room, index })))

@@ -297,6 +297,10 @@ mod tests {
         assert_eq!(Split::Val.scene_indices().count(), 5);
         assert_eq!(Split::Test.scene_indices().count(), 5);
         assert_eq!(SceneId::all_in(Split::Test).len(), 20);
+        // Each split's scenes are its own: none is in another split.
+        for split in [Split::Train, Split::Val, Split::Test] {
+            assert!(SceneId::all_in(split).iter().all(|id| id.split() == split));
+        }
         assert_eq!(Split::of_index(26), Some(Split::Test));
         assert_eq!(Split::of_index(31), None);
     }
