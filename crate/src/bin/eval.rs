@@ -530,14 +530,11 @@ fn labelled_log(spec: &str) -> Result<(&str, &str, String), String> {
 /// `episodes-chart`: each `LABEL=LOG` run's validation Success by the episodes its policy has
 /// trained.
 fn episodes_chart(args: EpisodesChartArgs) -> Result<(), String> {
-    let mut runs = Vec::new();
-    for spec in &args.log {
-        let (label, path, text) = labelled_log(spec)?;
-        if spatial_nav::plot::validation_points(&text).is_empty() {
-            return Err(format!("{path} has no validation lines"));
-        }
-        runs.push((label.to_string(), text, init_episodes_beside(path)? as f64));
-    }
+    let runs = args
+        .log
+        .iter()
+        .map(|spec| run_after_its_start(spec))
+        .collect::<Result<Vec<_>, _>>()?;
     let img = spatial_nav::plot::validation_by_episodes_image(&args.title, &runs);
     std::fs::write(&args.out, img.to_png())
         .map_err(|e| format!("cannot write {}: {e}", args.out.display()))?;
@@ -565,16 +562,12 @@ fn validation_gap(args: ValidationGapArgs) -> Result<(), String> {
     let mut labels = Vec::new();
     let mut means = Vec::new();
     for spec in &args.log {
-        let (label, path, text) = labelled_log(spec)?;
-        let start = init_episodes_beside(path)? as f64;
+        let (label, text, start) = run_after_its_start(spec)?;
         let points: Vec<(f64, f64)> = spatial_nav::plot::validation_points(&text)
             .into_iter()
             .map(|(x, y)| (x + start, y))
             .collect();
-        if points.is_empty() {
-            return Err(format!("{path} has no validation lines"));
-        }
-        labels.push(label.to_string());
+        labels.push(label);
         means.push(spatial_nav::plot::validation_means_over(
             &points,
             &args.edges,
@@ -585,6 +578,17 @@ fn validation_gap(args: ValidationGapArgs) -> Result<(), String> {
         spatial_nav::results::validation_gap_markdown(&labels, &means, &args.edges)
     );
     Ok(())
+}
+
+/// A `LABEL=LOG` run for the charts and tables by episodes trained: its label, its log (which
+/// must hold validation lines) and the episodes of the policy it started from.
+fn run_after_its_start(spec: &str) -> Result<(String, String, f64), String> {
+    let (label, path, text) = labelled_log(spec)?;
+    if spatial_nav::plot::validation_points(&text).is_empty() {
+        return Err(format!("{path} has no validation lines"));
+    }
+    let start = init_episodes_beside(path)? as f64;
+    Ok((label.to_string(), text, start))
 }
 
 /// The episodes of the policy a run started from (`init_episodes` of the progress of the run
