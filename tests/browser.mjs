@@ -1,7 +1,8 @@
 // The page in a real browser (Debian's chromium driven by playwright-core): it loads with no
 // console errors, a trained agent plays an episode to the end with its attention and map drawn,
 // two agents play side by side, human keys move the agent, the evaluator finishes a small set and
-// shows a table, and a missing weights file shows a message instead of a blank page.
+// shows a table, Start stays disabled while weights that arrive slowly load, and a missing weights
+// file shows a message instead of a blank page.
 // The page is the static site (scripts/build_site.sh), served under a sub-path to prove it has
 // no absolute paths.
 // Usage: node tests/browser.mjs [screenshot-dir] [site-dir, default dist]
@@ -329,6 +330,47 @@ try {
   }
   check(errors.length === 0, `no console errors${errors.length ? `: ${errors.join(' | ')}` : ''}`);
   await page.close();
+
+  // Weights that arrive slowly: held back until the test lets them through. While the default
+  // agent's weights load, and again while a newly chosen agent's load, Start, Play and Step stay
+  // disabled (pressed then they would do nothing), and they come back once the weights are in.
+  const gates = new Map([best, 'ours'].map((name) => {
+    let open;
+    const opened = new Promise((go) => { open = go; });
+    return [name, { opened, open }];
+  }));
+  const release = (name) => gates.get(name).open();
+  const slow = await context.newPage();
+  const slowErrors = [];
+  slow.on('pageerror', (e) => slowErrors.push(String(e)));
+  await slow.route(new RegExp(`weights/(${best}|ours)\\.bpk$`), async (r) => {
+    const name = r.request().url().match(/weights\/([^/]+)\.bpk$/)[1];
+    await gates.get(name).opened;
+    await r.continue();
+  });
+  const buttons = () => slow.evaluate(() => ['start', 'play', 'step'].map((id) => document.getElementById(id).disabled));
+  const status = () => slow.textContent('#status');
+  await slow.goto(url);
+  await slow.waitForFunction((b) => document.getElementById('status').textContent.includes('Loading the shipped weights'), null, { timeout: 60000 });
+  await slow.waitForTimeout(300);
+  check((await buttons()).every((d) => d), `Start, Play and Step are disabled while the default agent's weights load ('${await status()}')`);
+  check(await slow.evaluate(() => document.body.dataset.ready !== '1'), 'and the page does not call itself ready');
+  release(best);
+  await slow.waitForSelector('body[data-ready="1"]', { timeout: 120000 });
+  check(!(await buttons())[0], 'Start is enabled once they are in');
+  await slow.selectOption('#agent-a', 'ours');
+  await slow.waitForFunction(() => document.getElementById('status').textContent.includes('Loading the chosen agent'), null, { timeout: 60000 });
+  await slow.waitForTimeout(300);
+  check((await buttons()).every((d) => d), `Start, Play and Step are disabled while a newly chosen agent's weights load ('${await status()}')`);
+  release('ours');
+  await slow.waitForFunction(() => !document.getElementById('start').disabled, null, { timeout: 120000 });
+  check((await buttons()).every((d) => !d) && /Ready: press Start/.test(await status()), `and enabled once they are in ('${await status()}')`);
+  await slow.click('#start');
+  await slow.click('#step');
+  const slowViews = await slow.evaluate(() => window.spatialNav.panels[0].views);
+  check(slowViews.length === 2 && slowViews[1].maps, 'then Start and Step play the chosen agent');
+  check(slowErrors.length === 0, `no uncaught errors${slowErrors.length ? `: ${slowErrors.join(' | ')}` : ''}`);
+  await slow.close();
 
   // A missing and a corrupt weights file: messages, and the rest of the page still works.
   const broken = await openPage({
