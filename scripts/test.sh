@@ -219,6 +219,15 @@ expect_png "$tables/minutes.png"
 cargo run --release --quiet --bin eval -- episodes-chart "$tables/episodes.png" --log "ours=$smoke/run/log.jsonl" \
   --log "adaptive=$smoke/adaptive/log.jsonl" >/dev/null
 expect_png "$tables/episodes.png"
+# Two agents' reports on the same sampled episodes, differenced with a paired interval; reports of
+# different episodes are refused.
+cargo run --release --quiet --bin eval -- --agent random --split test --sample 20 --json "$smoke/random20.json" >/dev/null
+cargo run --release --quiet --bin eval -- paired-gap --report "random=$smoke/random20.json" --report "ours=$smoke/eval.json" > "$tables/paired.md"
+if ! grep -q "| ours − random | 95% interval (paired bootstrap over the 20 episodes of test" "$tables/paired.md" ||
+  [ "$(grep -c '^| S' "$tables/paired.md")" != 4 ]; then
+  { echo "paired-gap's table:"; cat "$tables/paired.md"; } >&2
+  fail "paired-gap's table lacks its header or its four columns"
+fi
 # Wrong model, corrupt and truncated weights are refused with a message naming the problem.
 expect_error "weights are for model 'ours', not 'baseline'" \
   cargo run --release --quiet --bin eval -- --agent model --model baseline --weights "$smoke/weights/ours.json" --sample 4
@@ -233,6 +242,8 @@ cargo run --release --quiet --bin eval -- --agent model --weights "$smoke/weight
   --json "$smoke/eval_int8.json" >/dev/null
 node -e 'const r = require(process.argv[1]); if (r.episodes !== 8 || r.agent !== "ours-int8") process.exit(1)' "$PWD/$smoke/eval_int8.json" ||
   fail "the int8 smoke model's report is not 8 episodes of ours-int8"
+expect_error "a paired difference needs the same episodes" \
+  cargo run --release --quiet --bin eval -- paired-gap --report "ours=$smoke/eval.json" --report "int8=$smoke/eval_int8.json"
 expect_error "already quantised" cargo run --release --quiet --bin eval -- quantise "$smoke/weights/ours-int8.json"
 expect_error "unknown update 'sometimes'" cargo run --release --quiet --bin train -- --update sometimes
 expect_error "the learning rate must be in (0, 1)" cargo run --release --quiet --bin train -- --lr 0

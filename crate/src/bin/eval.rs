@@ -1,7 +1,7 @@
 //! The native evaluator: scores an agent on the fixed validation or test episodes (or a given or
 //! freshly sampled set) and prints the paper's table; its other subcommands probe the encoder,
-//! print the tables of a reproduced grid, chart training logs, draw a scene and regenerate the
-//! committed data. The older spelling of each (`eval --tables DIR`, ...) still works.
+//! print the tables of a reproduced grid, difference two agents' reports, chart training logs,
+//! draw a scene and regenerate the committed data. The older spelling of each (`eval --tables DIR`, ...) still works.
 // A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
 #![cfg_attr(target_arch = "wasm32", no_main)]
 #![cfg(not(target_arch = "wasm32"))]
@@ -58,6 +58,10 @@ enum Command {
     /// Print two or more training runs' mean validation Success over stretches of the episodes
     /// their policies have trained, and each run's difference from the first (Markdown).
     ValidationGap(ValidationGapArgs),
+    /// Print two or more agents' test reports on the same episodes and each one's difference
+    /// from the first, with a paired-bootstrap 95% interval that says whether the difference is
+    /// beyond the episodes' noise (Markdown).
+    PairedGap(PairedGapArgs),
     /// Draw a scene's top-down map and a strip of egocentric frames (PNG).
     RenderScene(RenderArgs),
     /// Regenerate the committed data (validation and test episodes, scene fingerprints, the
@@ -201,6 +205,14 @@ struct ValidationGapArgs {
 }
 
 #[derive(clap::Args, Debug)]
+struct PairedGapArgs {
+    /// An agent's report as LABEL=PATH (`eval --json PATH`, or a run's test.json), at least
+    /// twice, all on the same episodes; each later one is compared with the first.
+    #[arg(long, value_name = "LABEL=REPORT", required = true)]
+    report: Vec<String>,
+}
+
+#[derive(clap::Args, Debug)]
 struct EpisodesChartArgs {
     /// The PNG to write.
     #[arg(value_name = "PNG")]
@@ -327,6 +339,7 @@ fn main() {
         Command::MinutesChart(a) => minutes_chart(a),
         Command::EpisodesChart(a) => episodes_chart(a),
         Command::ValidationGap(a) => validation_gap(a),
+        Command::PairedGap(a) => paired_gap(a),
         Command::RenderScene(a) => render_scene(a),
         Command::WriteData(a) => write_data(a),
         Command::Quantise(a) => quantise(a),
@@ -577,6 +590,35 @@ fn validation_gap(args: ValidationGapArgs) -> Result<(), String> {
         "{}",
         spatial_nav::results::validation_gap_markdown(&labels, &means, &args.edges)
     );
+    Ok(())
+}
+
+/// `paired-gap`: each later report's difference from the first on the same episodes, with its
+/// paired-bootstrap interval.
+fn paired_gap(args: PairedGapArgs) -> Result<(), String> {
+    if args.report.len() < 2 {
+        return Err("paired-gap compares agents: give --report at least twice".into());
+    }
+    let mut reports = Vec::new();
+    for spec in &args.report {
+        let (label, path) = spec
+            .split_once('=')
+            .ok_or_else(|| format!("--report wants LABEL=PATH, not '{spec}'"))?;
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+        let report: Report =
+            serde_json::from_str(&text).map_err(|e| format!("{path} is not a report: {e}"))?;
+        reports.push((label, report));
+    }
+    let (first, rest) = reports.split_first().expect("two or more");
+    for (k, (label, report)) in rest.iter().enumerate() {
+        if k > 0 {
+            println!();
+        }
+        print!(
+            "{}",
+            spatial_nav::results::paired_gap_markdown((first.0, &first.1), (label, report))?
+        );
+    }
     Ok(())
 }
 

@@ -3,7 +3,10 @@
 //! Plain data in, Markdown out; `eval --tables` feeds it the reports `scripts/reproduce.sh`
 //! writes.
 
-use crate::metrics::{bootstrap_intervals_95, seed_interval_95, Interval, Report, Summary};
+use crate::metrics::{
+    bootstrap_intervals_95, paired_difference_intervals_95, seed_interval_95, EpisodeScore,
+    Interval, Report, Summary,
+};
 use std::collections::BTreeMap;
 
 /// One system's row of the paper: SPL, Success, SPL L≥5, Success L≥5 (AI2-THOR, SPEC §3).
@@ -512,6 +515,57 @@ pub fn validation_gap_markdown(
     out
 }
 
+/// Two agents' reports on the same episodes, labelled: each one's four columns, the second's
+/// difference from the first, and that difference's 95% paired-bootstrap interval
+/// (`paired_difference_intervals_95`), marked "yes" where the interval leaves 0 out, so that the
+/// difference is beyond the episodes' noise. An error naming the report when one keeps no
+/// episodes, or when the two are of different splits or episodes.
+pub fn paired_gap_markdown(
+    first: (&str, &Report),
+    second: (&str, &Report),
+) -> Result<String, String> {
+    let scores = |(label, r): (&str, &Report)| -> Result<Vec<EpisodeScore>, String> {
+        let scores = r.episode_scores()?;
+        if scores.is_empty() {
+            return Err(format!(
+                "{label}'s report keeps no episodes (written before reports kept them): evaluate it again"
+            ));
+        }
+        Ok(scores)
+    };
+    if first.1.split != second.1.split {
+        return Err(format!(
+            "{} is scored on {} and {} on {}: a paired difference needs the same episodes",
+            first.0, first.1.split, second.0, second.1.split
+        ));
+    }
+    let (a, b) = (scores(first)?, scores(second)?);
+    let intervals = paired_difference_intervals_95(&a, &b)
+        .map_err(|e| format!("{} against {}: {e}", second.0, first.0))?;
+    let (ca, cb) = (EpisodeScore::columns(&a), EpisodeScore::columns(&b));
+    let mut out = format!(
+        "| column | {0} | {1} | {1} − {0} | 95% interval (paired bootstrap over the {2} episodes of {3}) | beyond the noise |\n|---|---:|---:|---:|---|---|\n",
+        first.0,
+        second.0,
+        a.len(),
+        first.1.split
+    );
+    for (k, name) in ["SPL", "Success", "SPL L≥5", "Success L≥5"]
+        .iter()
+        .enumerate()
+    {
+        let [lo, hi] = intervals[k];
+        out += &format!(
+            "| {name} | {:.2} | {:.2} | {:+.2} | [{lo:+.2}, {hi:+.2}] | {} |\n",
+            ca[k],
+            cb[k],
+            cb[k] - ca[k],
+            if lo > 0.0 || hi < 0.0 { "yes" } else { "no" }
+        );
+    }
+    Ok(out)
+}
+
 #[cfg(all(test, not(target_arch = "wasm32")))]
 mod tests {
     use super::*;
@@ -530,6 +584,51 @@ mod tests {
         assert_eq!(lines[2], "| 40000–48000 | 42.6 (4) | 25.6 (4) | -17.0 |");
         assert_eq!(lines[3], "| 48000–72000 | 47.3 (12) | – | – |");
         assert_eq!(lines.len(), 4);
+    }
+
+    #[test]
+    fn the_paired_gap_gives_both_runs_the_difference_and_whether_its_interval_leaves_zero_out() {
+        use crate::catalog::RoomType;
+        use crate::metrics::Outcome;
+        use crate::scene::SceneId;
+        // b succeeds where a does and in 40 more of the 1000 episodes (i = 25m + 2).
+        let scored = |agent: &str, split: &str, extra: bool| {
+            let outcomes: Vec<Outcome> = (0..1000u32)
+                .map(|i| Outcome {
+                    scene: SceneId::new(RoomType::Kitchen, 26).unwrap(),
+                    optimal: 2 + i % 8,
+                    taken: 10,
+                    success: i % 5 < 2 || (extra && i % 25 == 2),
+                })
+                .collect();
+            Report::new(agent, split, &outcomes)
+        };
+        let (a, b) = (scored("a", "test", false), scored("b", "test", true));
+        let table = paired_gap_markdown(("savn", &a), ("ours", &b)).unwrap();
+        let lines: Vec<&str> = table.lines().collect();
+        assert_eq!(
+            lines[0],
+            "| column | savn | ours | ours − savn | 95% interval (paired bootstrap over the 1000 episodes of test) | beyond the noise |"
+        );
+        assert_eq!(lines.len(), 6, "{table}");
+        assert!(
+            lines[3].starts_with("| Success | 40.00 | 44.00 | +4.00 | [+"),
+            "{}",
+            lines[3]
+        );
+        assert!(lines[2..].iter().all(|l| l.ends_with("| yes |")), "{table}");
+        // A run against itself: no difference, none beyond the noise.
+        let same = paired_gap_markdown(("a", &a), ("a again", &a)).unwrap();
+        assert!(
+            same.lines().nth(3).unwrap()
+                == "| Success | 40.00 | 40.00 | +0.00 | [+0.00, +0.00] | no |",
+            "{same}"
+        );
+        // Refusals name what is wrong.
+        let err = paired_gap_markdown(("a", &a), ("v", &scored("v", "val", true))).unwrap_err();
+        assert!(err.contains("a is scored on test and v on val"), "{err}");
+        let err = paired_gap_markdown(("a", &a), ("old", &report(40.0))).unwrap_err();
+        assert!(err.contains("old's report keeps no episodes"), "{err}");
     }
 
     fn report(success: f64) -> Report {

@@ -252,23 +252,80 @@ const BOOTSTRAP_SEED: u64 = 0x5eed_b007;
 /// Success L≥5) of one run: its episodes resampled with replacement `BOOTSTRAP_RESAMPLES` times;
 /// `None` without episodes.
 pub fn bootstrap_intervals_95(episodes: &[EpisodeScore]) -> Option<[Interval; 4]> {
-    let first = *episodes.first()?;
+    if episodes.is_empty() {
+        return None;
+    }
+    let mut sample = episodes.to_vec();
+    Some(percentile_bootstrap_95(episodes.len(), |picks| {
+        for (slot, &i) in sample.iter_mut().zip(picks) {
+            *slot = episodes[i];
+        }
+        EpisodeScore::columns(&sample)
+    }))
+}
+
+/// The 95% paired-bootstrap intervals of the difference `b − a` in the paper's four columns,
+/// for two evaluations of the same episodes in the same order: each resample draws the episodes
+/// once and scores both runs on them, so how hard an episode is, which both runs share, cancels
+/// out of the difference. Two runs' own intervals can overlap while this one excludes 0. An
+/// error when the runs are not of the same episodes (their counts, or an episode's L, differ),
+/// or have none.
+pub fn paired_difference_intervals_95(
+    a: &[EpisodeScore],
+    b: &[EpisodeScore],
+) -> Result<[Interval; 4], String> {
+    if a.len() != b.len() {
+        return Err(format!(
+            "the runs hold {} and {} episodes: a paired difference needs the same episodes",
+            a.len(),
+            b.len()
+        ));
+    }
+    if a.is_empty() {
+        return Err("the runs hold no episodes".into());
+    }
+    if let Some(i) = (0..a.len()).find(|&i| a[i].optimal != b[i].optimal) {
+        return Err(format!(
+            "episode {i} has L = {} in one run and {} in the other: not the same episodes",
+            a[i].optimal, b[i].optimal
+        ));
+    }
+    let (mut sample_a, mut sample_b) = (a.to_vec(), b.to_vec());
+    Ok(percentile_bootstrap_95(a.len(), |picks| {
+        for (k, &i) in picks.iter().enumerate() {
+            sample_a[k] = a[i];
+            sample_b[k] = b[i];
+        }
+        let (ca, cb) = (
+            EpisodeScore::columns(&sample_a),
+            EpisodeScore::columns(&sample_b),
+        );
+        std::array::from_fn(|k| cb[k] - ca[k])
+    }))
+}
+
+/// The 2.5% and 97.5% percentiles of four statistics over `BOOTSTRAP_RESAMPLES` resamples of
+/// `n` items, each resample the items' indices drawn with replacement from the fixed stream.
+fn percentile_bootstrap_95(
+    n: usize,
+    mut statistic: impl FnMut(&[usize]) -> [f64; 4],
+) -> [Interval; 4] {
     let mut rng = Rng::new(BOOTSTRAP_SEED);
     let mut draws: [Vec<f64>; 4] = Default::default();
-    let mut sample = vec![first; episodes.len()];
+    let mut picks = vec![0; n];
     for _ in 0..BOOTSTRAP_RESAMPLES {
-        for slot in sample.iter_mut() {
-            *slot = episodes[rng.below(episodes.len())];
+        for pick in picks.iter_mut() {
+            *pick = rng.below(n);
         }
-        for (k, v) in EpisodeScore::columns(&sample).into_iter().enumerate() {
+        for (k, v) in statistic(&picks).into_iter().enumerate() {
             draws[k].push(v);
         }
     }
-    Some(draws.map(|mut v| {
+    draws.map(|mut v| {
         v.sort_by(f64::total_cmp);
         let at = |q: f64| v[((q * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
         [at(0.025), at(0.975)]
-    }))
+    })
 }
 
 /// Student's t at 97.5% for 1–30 degrees of freedom (beyond, the normal's 1.96 is within 2%).
@@ -420,6 +477,53 @@ mod tests {
         assert_eq!(bootstrap_intervals_95(&episodes).unwrap()[1], success);
         // No episodes, no interval.
         assert_eq!(bootstrap_intervals_95(&[]), None);
+    }
+
+    #[test]
+    fn a_paired_difference_is_exact_for_equal_runs_and_narrower_than_the_runs_own_intervals() {
+        let a: Vec<EpisodeScore> = (0..1000)
+            .map(|i| EpisodeScore {
+                optimal: 2 + (i % 8),
+                taken: 10,
+                success: i % 5 < 2,
+            })
+            .collect();
+        // The same run twice: every resample's difference is 0.
+        assert_eq!(
+            paired_difference_intervals_95(&a, &a).unwrap(),
+            [[0.0, 0.0]; 4]
+        );
+        // b succeeds where a did, and in 30 more episodes: +3 Success points. Each run's own
+        // interval is about ±3.0 points, so the two overlap; the paired difference varies only
+        // with how many of the 30 a resample draws, 1.96·sqrt(0.03·0.97/1000) = ±1.06 points.
+        let mut b = a.clone();
+        for e in b.iter_mut().filter(|e| !e.success).step_by(20).take(30) {
+            e.success = true;
+        }
+        let own = |run: &[EpisodeScore]| bootstrap_intervals_95(run).unwrap()[1];
+        assert!(own(&b)[0] < own(&a)[1], "{:?} {:?}", own(&a), own(&b));
+        let [spl, success, _, _] = paired_difference_intervals_95(&a, &b).unwrap();
+        let half = (success[1] - success[0]) / 2.0;
+        assert!((half - 1.06).abs() < 0.15, "half-width {half}");
+        assert!(
+            0.0 < success[0] && success[0] < 3.0 && 3.0 < success[1],
+            "{success:?}"
+        );
+        assert!(spl[0] > 0.0, "{spl:?}");
+        // Swapped, the difference changes sign.
+        let back = paired_difference_intervals_95(&b, &a).unwrap()[1];
+        assert!((back[0] + success[1]).abs() < 1e-9 && (back[1] + success[0]).abs() < 1e-9);
+        // Not the same episodes: refused with the reason.
+        let err = paired_difference_intervals_95(&a, &b[..999]).unwrap_err();
+        assert!(err.contains("1000 and 999 episodes"), "{err}");
+        let mut other = b.clone();
+        other[7].optimal += 1;
+        let err = paired_difference_intervals_95(&a, &other).unwrap_err();
+        assert!(
+            err.contains("episode 7 has L = 9 in one run and 10"),
+            "{err}"
+        );
+        assert!(paired_difference_intervals_95(&[], &[]).is_err());
     }
 
     #[test]
