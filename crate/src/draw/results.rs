@@ -336,7 +336,7 @@ pub fn tables_markdown(runs: &[RunResult]) -> String {
         }
         out += "\n";
     }
-    out += &orderings_markdown(&measured);
+    out += &orderings_markdown(&measured, &by_system);
     out += "### Success by room type (mean over seeds)\n\n";
     let rooms: Vec<String> = runs
         .first()
@@ -436,8 +436,14 @@ impl Ordering {
 }
 
 /// Every pair of measured systems that the paper ranks (both with its numbers), on Success and
-/// SPL: the paper's order and whether ours agrees.
-fn orderings_markdown(measured: &BTreeMap<&str, Measured>) -> String {
+/// SPL: the paper's order and whether ours agrees, over seeds (or one run's bootstrap); then,
+/// for each seed both have run, the paper's better minus its worse paired on that seed's test
+/// episodes (`paired_difference_intervals_95`), which takes out how hard each episode is but
+/// not how the seed fell.
+fn orderings_markdown(
+    measured: &BTreeMap<&str, Measured>,
+    by_system: &BTreeMap<&str, Vec<&RunResult>>,
+) -> String {
     let mut ranked: Vec<&PaperRow> = Vec::new();
     for row in PAPER_ROWS {
         if row.numbers.is_some()
@@ -451,7 +457,7 @@ fn orderings_markdown(measured: &BTreeMap<&str, Measured>) -> String {
     if ranked.len() < 2 {
         return out + "Fewer than two measured systems have the paper's numbers.\n\n";
     }
-    out += "| metric | paper's order | paper | ours | our order |\n|---|---|---|---|---|\n";
+    out += "| metric | paper's order | paper | ours | our order | paired on a seed both ran: difference [95% interval] |\n|---|---|---|---|---|---|\n";
     for (k, metric) in [(1usize, "Success"), (0, "SPL")] {
         for (i, a) in ranked.iter().enumerate() {
             for b in &ranked[i + 1..] {
@@ -465,17 +471,52 @@ fn orderings_markdown(measured: &BTreeMap<&str, Measured>) -> String {
                 let order =
                     Ordering::of((mb.mean[k], mb.interval[k]), (mw.mean[k], mw.interval[k]));
                 out += &format!(
-                    "| {metric} | {} > {} | {pbetter:.2} > {pworse:.2} | {} against {} | {} |\n",
+                    "| {metric} | {} > {} | {pbetter:.2} > {pworse:.2} | {} against {} | {} | {} |\n",
                     better.label,
                     worse.label,
                     mb.cells[k],
                     mw.cells[k],
-                    order.words()
+                    order.words(),
+                    paired_by_seed(&by_system[better.system], &by_system[worse.system], k)
                 );
             }
         }
     }
     out + "\n"
+}
+
+/// Column `k` of `better − worse` paired on the test episodes of each seed both have run, as
+/// "seed 1: +2.00 [+0.50, +3.50]" joined by "; ", with "(0 outside)" where the interval leaves 0
+/// out; "–" without a common seed whose reports keep their episodes.
+fn paired_by_seed(better: &[&RunResult], worse: &[&RunResult], k: usize) -> String {
+    let mut cells = Vec::new();
+    for b in better {
+        let Some(w) = worse.iter().find(|w| w.seed == b.seed) else {
+            continue;
+        };
+        let (Ok(eb), Ok(ew)) = (b.report.episode_scores(), w.report.episode_scores()) else {
+            continue;
+        };
+        let Ok(intervals) = paired_difference_intervals_95(&ew, &eb) else {
+            continue;
+        };
+        let d = EpisodeScore::columns(&eb)[k] - EpisodeScore::columns(&ew)[k];
+        let [lo, hi] = intervals[k];
+        let apart = if lo > 0.0 || hi < 0.0 {
+            " (0 outside)"
+        } else {
+            ""
+        };
+        cells.push(format!(
+            "seed {}: {d:+.2} [{lo:+.2}, {hi:+.2}]{apart}",
+            b.seed
+        ));
+    }
+    if cells.is_empty() {
+        "–".into()
+    } else {
+        cells.join("; ")
+    }
 }
 
 /// `eval validation-gap`'s Markdown table: a row per stretch of episodes between `edges`, each
@@ -773,8 +814,46 @@ mod tests {
             run("savn", 2, 35.0),
         ]);
         assert!(
-            md.contains("| Success | Ours (A2C) > SAVN | 46.20 > 40.86 | 31.00 (30.00–32.00) [18.29–43.71] against 34.00 (33.00–35.00) [21.29–46.71] | reversed, inside the noise |"),
+            md.contains("| Success | Ours (A2C) > SAVN | 46.20 > 40.86 | 31.00 (30.00–32.00) [18.29–43.71] against 34.00 (33.00–35.00) [21.29–46.71] | reversed, inside the noise | – |"),
             "{md}"
+        );
+    }
+
+    #[test]
+    fn orderings_pair_each_seed_both_systems_ran_on_its_test_episodes() {
+        use crate::catalog::RoomType;
+        use crate::metrics::Outcome;
+        use crate::scene::SceneId;
+        // Success in episodes i % 5 < 2, and in `extra` of every 25 more (i % 25 < extra, i % 5
+        // ≥ 2): 40% plus 4 points per extra.
+        let scored = |system: &str, seed: u64, extra: u32| {
+            let outcomes: Vec<Outcome> = (0..1000u32)
+                .map(|i| Outcome {
+                    scene: SceneId::new(RoomType::Kitchen, 26).unwrap(),
+                    optimal: 2 + i % 8,
+                    taken: 10,
+                    success: i % 5 < 2 || (i % 25 >= 2 && i % 25 < 2 + extra && i % 5 >= 2),
+                })
+                .collect();
+            let mut r = run(system, seed, 0.0);
+            r.report = Report::new(system, "test", &outcomes);
+            r
+        };
+        let md = tables_markdown(&[
+            scored("ours-adaptive", 1, 1),
+            scored("ours-adaptive", 2, 0),
+            scored("savn", 1, 0),
+            scored("savn", 3, 0),
+        ]);
+        let line = md
+            .lines()
+            .find(|l| l.starts_with("| Success | Ours (A2C) > SAVN |"))
+            .expect("the ordering's row");
+        // Seed 1 is paired (+4 points, beyond the noise); seeds 2 and 3 have no partner.
+        assert!(line.contains("| seed 1: +4.00 ["), "{line}");
+        assert!(
+            line.ends_with("] (0 outside) |") && !line.contains("seed 2"),
+            "{line}"
         );
     }
 }
