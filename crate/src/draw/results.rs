@@ -824,15 +824,15 @@ mod tests {
         use crate::catalog::RoomType;
         use crate::metrics::Outcome;
         use crate::scene::SceneId;
-        // Success in episodes i % 5 < 2, and in `extra` of every 25 more (i % 25 < extra, i % 5
-        // ≥ 2): 40% plus 4 points per extra.
+        // Success in episodes i % 5 < 2, and in `extra` (at most 3) of every 25 more (i % 25
+        // from 2): 40% plus 4 points per extra.
         let scored = |system: &str, seed: u64, extra: u32| {
             let outcomes: Vec<Outcome> = (0..1000u32)
                 .map(|i| Outcome {
                     scene: SceneId::new(RoomType::Kitchen, 26).unwrap(),
                     optimal: 2 + i % 8,
                     taken: 10,
-                    success: i % 5 < 2 || (i % 25 >= 2 && i % 25 < 2 + extra && i % 5 >= 2),
+                    success: i % 5 < 2 || (2..2 + extra).contains(&(i % 25)),
                 })
                 .collect();
             let mut r = run(system, seed, 0.0);
