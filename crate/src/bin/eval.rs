@@ -1,7 +1,8 @@
 //! The native evaluator: scores an agent on the fixed validation or test episodes (or a given or
 //! freshly sampled set) and prints the paper's table; its other subcommands probe the encoder,
 //! print the tables of a reproduced grid, difference two agents' reports, chart training logs,
-//! draw a scene and regenerate the committed data. The older spelling of each (`eval --tables DIR`, ...) still works.
+//! draw a scene and regenerate the committed data. The older spelling of each (`eval --tables
+//! DIR`, ...) still works.
 // A native tool: a wasm32 build of the crate's targets (`wasm-pack test`) compiles it to nothing.
 #![cfg_attr(target_arch = "wasm32", no_main)]
 #![cfg(not(target_arch = "wasm32"))]
@@ -417,11 +418,6 @@ fn load_model(
 /// `<system>-s<seed>/` with its test report, weights manifest and training progress, paired
 /// with that folder (none for Random and Oracle).
 fn reproduced_runs(dir: &std::path::Path) -> Result<Vec<(RunResult, Option<PathBuf>)>, String> {
-    let read_report = |p: &std::path::Path| -> Result<Report, String> {
-        let text =
-            std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{} is not a report: {e}", p.display()))
-    };
     let mut runs = Vec::new();
     for scripted in ["random", "oracle"] {
         let p = dir.join(format!("{scripted}.json"));
@@ -604,10 +600,7 @@ fn paired_gap(args: PairedGapArgs) -> Result<(), String> {
         let (label, path) = spec
             .split_once('=')
             .ok_or_else(|| format!("--report wants LABEL=PATH, not '{spec}'"))?;
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
-        let report: Report =
-            serde_json::from_str(&text).map_err(|e| format!("{path} is not a report: {e}"))?;
-        reports.push((label, report));
+        reports.push((label, read_report(std::path::Path::new(path))?));
     }
     let (first, rest) = reports.split_first().expect("two or more");
     for (k, (label, report)) in rest.iter().enumerate() {
@@ -620,6 +613,13 @@ fn paired_gap(args: PairedGapArgs) -> Result<(), String> {
         );
     }
     Ok(())
+}
+
+/// An evaluation report (`eval --json`) read from its JSON file.
+fn read_report(p: &std::path::Path) -> Result<Report, String> {
+    let text =
+        std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{} is not a report: {e}", p.display()))
 }
 
 /// A `LABEL=LOG` run for the charts and tables by episodes trained: its label, its log (which

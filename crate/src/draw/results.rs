@@ -4,8 +4,8 @@
 //! writes.
 
 use crate::metrics::{
-    bootstrap_intervals_95, paired_difference_intervals_95, seed_interval_95, EpisodeScore,
-    Interval, Report, Summary,
+    bootstrap_intervals_95, leaves_zero_out, paired_difference_intervals_95, seed_interval_95,
+    EpisodeScore, Interval, Report, Summary,
 };
 use std::collections::BTreeMap;
 
@@ -502,7 +502,7 @@ fn paired_by_seed(better: &[&RunResult], worse: &[&RunResult], k: usize) -> Stri
         };
         let d = EpisodeScore::columns(&eb)[k] - EpisodeScore::columns(&ew)[k];
         let [lo, hi] = intervals[k];
-        let apart = if lo > 0.0 || hi < 0.0 {
+        let apart = if leaves_zero_out(intervals[k]) {
             " (0 outside)"
         } else {
             ""
@@ -601,7 +601,11 @@ pub fn paired_gap_markdown(
             ca[k],
             cb[k],
             cb[k] - ca[k],
-            if lo > 0.0 || hi < 0.0 { "yes" } else { "no" }
+            if leaves_zero_out(intervals[k]) {
+                "yes"
+            } else {
+                "no"
+            }
         );
     }
     Ok(out)
@@ -629,22 +633,11 @@ mod tests {
 
     #[test]
     fn the_paired_gap_gives_both_runs_the_difference_and_whether_its_interval_leaves_zero_out() {
-        use crate::catalog::RoomType;
-        use crate::metrics::Outcome;
-        use crate::scene::SceneId;
         // b succeeds where a does and in 40 more of the 1000 episodes (i = 25m + 2).
-        let scored = |agent: &str, split: &str, extra: bool| {
-            let outcomes: Vec<Outcome> = (0..1000u32)
-                .map(|i| Outcome {
-                    scene: SceneId::new(RoomType::Kitchen, 26).unwrap(),
-                    optimal: 2 + i % 8,
-                    taken: 10,
-                    success: i % 5 < 2 || (extra && i % 25 == 2),
-                })
-                .collect();
-            Report::new(agent, split, &outcomes)
-        };
-        let (a, b) = (scored("a", "test", false), scored("b", "test", true));
+        let (a, b) = (
+            forty_percent_plus("a", "test", 0),
+            forty_percent_plus("b", "test", 1),
+        );
         let table = paired_gap_markdown(("savn", &a), ("ours", &b)).unwrap();
         let lines: Vec<&str> = table.lines().collect();
         assert_eq!(
@@ -666,10 +659,29 @@ mod tests {
             "{same}"
         );
         // Refusals name what is wrong.
-        let err = paired_gap_markdown(("a", &a), ("v", &scored("v", "val", true))).unwrap_err();
+        let err =
+            paired_gap_markdown(("a", &a), ("v", &forty_percent_plus("v", "val", 1))).unwrap_err();
         assert!(err.contains("a is scored on test and v on val"), "{err}");
         let err = paired_gap_markdown(("a", &a), ("old", &report(40.0))).unwrap_err();
         assert!(err.contains("old's report keeps no episodes"), "{err}");
+    }
+
+    /// A report of 1000 kitchen episodes (L from 2 to 9, 10 steps taken) succeeding where
+    /// i % 5 < 2, and in `extra` (at most 3) of every 25 more, from i % 25 = 2: 40% Success plus
+    /// 4 points per extra.
+    fn forty_percent_plus(agent: &str, split: &str, extra: u32) -> Report {
+        use crate::catalog::RoomType;
+        use crate::metrics::Outcome;
+        use crate::scene::SceneId;
+        let outcomes: Vec<Outcome> = (0..1000u32)
+            .map(|i| Outcome {
+                scene: SceneId::new(RoomType::Kitchen, 26).unwrap(),
+                optimal: 2 + i % 8,
+                taken: 10,
+                success: i % 5 < 2 || (2..2 + extra).contains(&(i % 25)),
+            })
+            .collect();
+        Report::new(agent, split, &outcomes)
     }
 
     fn report(success: f64) -> Report {
@@ -821,22 +833,9 @@ mod tests {
 
     #[test]
     fn orderings_pair_each_seed_both_systems_ran_on_its_test_episodes() {
-        use crate::catalog::RoomType;
-        use crate::metrics::Outcome;
-        use crate::scene::SceneId;
-        // Success in episodes i % 5 < 2, and in `extra` (at most 3) of every 25 more (i % 25
-        // from 2): 40% plus 4 points per extra.
         let scored = |system: &str, seed: u64, extra: u32| {
-            let outcomes: Vec<Outcome> = (0..1000u32)
-                .map(|i| Outcome {
-                    scene: SceneId::new(RoomType::Kitchen, 26).unwrap(),
-                    optimal: 2 + i % 8,
-                    taken: 10,
-                    success: i % 5 < 2 || (2..2 + extra).contains(&(i % 25)),
-                })
-                .collect();
             let mut r = run(system, seed, 0.0);
-            r.report = Report::new(system, "test", &outcomes);
+            r.report = forty_percent_plus(system, "test", extra);
             r
         };
         let md = tables_markdown(&[

@@ -304,6 +304,11 @@ pub fn paired_difference_intervals_95(
     }))
 }
 
+/// Whether a difference's interval leaves 0 out: the difference is beyond the noise.
+pub fn leaves_zero_out([lo, hi]: Interval) -> bool {
+    lo > 0.0 || hi < 0.0
+}
+
 /// The 2.5% and 97.5% percentiles of four statistics over `BOOTSTRAP_RESAMPLES` resamples of
 /// `n` items, each resample the items' indices drawn with replacement from the fixed stream.
 fn percentile_bootstrap_95(
@@ -458,17 +463,22 @@ mod tests {
         }
     }
 
-    #[test]
-    fn bootstrap_interval_of_a_binomial_has_its_textbook_width() {
-        // 1000 episodes, 400 successes: the normal approximation's half-width is
-        // 1.96·sqrt(0.4·0.6/1000) = 3.04 points; the bootstrap's must be close to it.
-        let episodes: Vec<EpisodeScore> = (0..1000)
+    /// 1000 episodes, L from 2 to 9, the 400 with i % 5 < 2 successes.
+    fn forty_in_a_thousand() -> Vec<EpisodeScore> {
+        (0..1000)
             .map(|i| EpisodeScore {
                 optimal: 2 + (i % 8),
                 taken: 10,
                 success: i % 5 < 2,
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn bootstrap_interval_of_a_binomial_has_its_textbook_width() {
+        // 1000 episodes, 400 successes: the normal approximation's half-width is
+        // 1.96·sqrt(0.4·0.6/1000) = 3.04 points; the bootstrap's must be close to it.
+        let episodes = forty_in_a_thousand();
         let [_, success, _, _] = bootstrap_intervals_95(&episodes).unwrap();
         let half = (success[1] - success[0]) / 2.0;
         assert!((half - 3.04).abs() < 0.3, "half-width {half}");
@@ -481,13 +491,7 @@ mod tests {
 
     #[test]
     fn a_paired_difference_is_exact_for_equal_runs_and_narrower_than_the_runs_own_intervals() {
-        let a: Vec<EpisodeScore> = (0..1000)
-            .map(|i| EpisodeScore {
-                optimal: 2 + (i % 8),
-                taken: 10,
-                success: i % 5 < 2,
-            })
-            .collect();
+        let a = forty_in_a_thousand();
         // The same run twice: every resample's difference is 0.
         assert_eq!(
             paired_difference_intervals_95(&a, &a).unwrap(),
